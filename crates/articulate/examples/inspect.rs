@@ -46,7 +46,7 @@ fn main() {
     let frames = scene.explore().expect("explore");
     let truth = scene.truth();
     let out = pipeline::run(
-        frames.iter().map(|f| Ok(GrayImage::from_rgb8(f))),
+        || Ok(frames.iter().map(|f| Ok(GrayImage::from_rgb8(f)))),
         "sim",
         spec.width,
         spec.height,
@@ -77,6 +77,15 @@ fn main() {
                 .or_insert(0) += 1;
         }
         println!("body {k}: {c:?}");
+        if b.vertices.len() < 12 {
+            for &v in &b.vertices {
+                let f = &g.features[v as usize];
+                let p0 = f.positions[0];
+                let truth_end = truth.track_point(0, [p0[0] as f64, p0[1] as f64], f.positions.len() - 1).map(|q| [q[0] - p0[0] as f64, q[1] - p0[1] as f64]);
+                let steps: Vec<String> = f.positions.iter().step_by(6).map(|q| format!("({:.1},{:.1})", q[0] - p0[0], q[1] - p0[1])).collect();
+                println!("    feature {} at {:?} [{}]: {}  truth end {:?}", f.id, p0, label(p0), steps.join(" "), truth_end);
+            }
+        }
     }
     for &v in &out.joints.bodies.noise {
         detected
@@ -131,7 +140,32 @@ fn main() {
             println!("  mean degree {a} -> {b}: {per:.1}");
         }
     }
-    for want in ["link0", "link1", "table"] {
+    // Features tracked well (end error under 0.6 px): how connected they are.
+    {
+        let last = g.frames as usize - 1;
+        let err = |v: usize| {
+            let f = &g.features[v];
+            let p0 = f.positions[0];
+            truth
+                .track_point(0, [p0[0] as f64, p0[1] as f64], last)
+                .map(|q| ((q[0] - f.positions[last][0] as f64).hypot(q[1] - f.positions[last][1] as f64)) as f32)
+                .unwrap_or(f32::INFINITY)
+        };
+        let labels: Vec<String> = g.features.iter().map(|f| label(f.positions[0])).collect();
+        for want in ["link0", "link1", "link2", "link3"] {
+            let good: Vec<usize> = (0..g.features.len()).filter(|&v| labels[v] == want && err(v) < 0.6).collect();
+            let inside = g.edges.iter().filter(|e| good.contains(&(e[0] as usize)) && good.contains(&(e[1] as usize))).count();
+            let mut out_edges: std::collections::BTreeMap<String, usize> = Default::default();
+            for e in &g.edges {
+                let (a, b) = (e[0] as usize, e[1] as usize);
+                if good.contains(&a) && !good.contains(&b) { *out_edges.entry(format!("{}{}", labels[b], if err(b) < 0.6 {"+"} else {"-"})).or_insert(0) += 1; }
+                if good.contains(&b) && !good.contains(&a) { *out_edges.entry(format!("{}{}", labels[a], if err(a) < 0.6 {"+"} else {"-"})).or_insert(0) += 1; }
+            }
+            let n = good.len();
+            println!("good {want}: {n} features, {inside} of {} possible edges among them; edges out: {out_edges:?}", n * n.saturating_sub(1) / 2);
+        }
+    }
+    for want in ["link0", "link1", "link2", "link3", "table"] {
         let vs: Vec<usize> = (0..g.features.len())
             .filter(|&v| label(g.features[v].positions[0]) == want)
             .collect();

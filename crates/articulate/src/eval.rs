@@ -60,9 +60,9 @@ pub fn trial(
     let frames = scene.explore().map_err(CliError::input)?;
     let truth = scene.truth();
     let t = Instant::now();
-    let source = frames.iter().map(|f| Ok(GrayImage::from_rgb8(f)));
+    let open = || Ok(frames.iter().map(|f| Ok(GrayImage::from_rgb8(f))));
     let result = pipeline::run(
-        source,
+        open,
         &format!("sim:{object}:{seed}"),
         spec.width,
         spec.height,

@@ -227,9 +227,9 @@ fn demo(out_dir: &Path, object: &str, seed: u64, angle: f64) -> Result<(), CliEr
         frames_dir.display()
     );
     let params = PipelineParams::default();
-    let source = recording.frames.iter().map(|f| Ok(GrayImage::from_rgb8(f)));
+    let open = || Ok(recording.frames.iter().map(|f| Ok(GrayImage::from_rgb8(f))));
     let out = pipeline::run(
-        source,
+        open,
         &frames_dir.display().to_string(),
         spec.width,
         spec.height,
@@ -316,10 +316,11 @@ fn run(args: Args) -> Result<(), CliError> {
             overlay,
             stats,
         } => {
-            let source = FolderSource::open(&frames).map_err(CliError::input)?;
-            let (w, h) = source.dimensions().map_err(CliError::input)?;
+            let (w, h) = FolderSource::open(&frames)
+                .and_then(|s| s.dimensions())
+                .map_err(CliError::input)?;
             let result = pipeline::run(
-                source,
+                || FolderSource::open(&frames),
                 &frames.display().to_string(),
                 w,
                 h,

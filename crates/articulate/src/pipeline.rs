@@ -12,7 +12,7 @@ use articulate_format::Payload;
 use articulate_graph::{DistanceGraph, GraphParams};
 use articulate_joints::{JointParams, JointSet};
 use articulate_model::{Model, ModelParams};
-use articulate_track::{GrayImage, TrackError, TrackSummary, TrackerParams};
+use articulate_track::{FocusSummary, GrayImage, TrackError, TrackSummary, TrackerParams};
 use articulate_traj::{TrackSet, TrackStreamWriter};
 
 use crate::cli::CliError;
@@ -58,8 +58,10 @@ impl StageTimes {
 pub struct PipelineOutput {
     /// The tracks (as read back from the stream).
     pub tracks: TrackSet,
-    /// Tracker summary.
+    /// Tracker summary (both passes).
     pub track_summary: TrackSummary,
+    /// What the tracker's focus pass added.
+    pub focus: FocusSummary,
     /// Joints, holding bodies and graph.
     pub joints: JointSet,
     /// The kinematic model.
@@ -87,26 +89,29 @@ fn keep_file(keep: Option<&Path>, name: &str, bytes: &[u8]) -> Result<(), CliErr
     Ok(())
 }
 
-/// Track frames from `source` (named `source_name`) into an in-memory tracks stream.
-pub fn track<I>(
-    source: I,
+/// Track frames from the source `open` gives (named `source_name`) into an in-memory tracks
+/// stream, with the focus pass when `params.focus` enables it (then `open` is called twice, see
+/// [`articulate_track::track_frames_focused`]).
+pub fn track<F, I>(
+    open: F,
     source_name: &str,
     width: u32,
     height: u32,
     params: &TrackerParams,
-) -> Result<(Vec<u8>, TrackSummary), CliError>
+) -> Result<(Vec<u8>, TrackSummary, FocusSummary), CliError>
 where
+    F: FnMut() -> Result<I, TrackError>,
     I: IntoIterator<Item = Result<GrayImage, TrackError>>,
 {
     let header = articulate_track::tracks_header(width, height, source_name, params);
     let mut w = TrackStreamWriter::new(Vec::new(), &header)
         .map_err(|p| CliError::Input(format!("tracks: {p}")))?;
-    let summary =
-        articulate_track::track_frames(source, params, &mut w, None).map_err(CliError::input)?;
+    let (summary, focus) = articulate_track::track_frames_focused(open, params, &mut w, None)
+        .map_err(CliError::input)?;
     let bytes = w
         .finish()
         .map_err(|p| CliError::Input(format!("tracks: {p}")))?;
-    Ok((bytes, summary))
+    Ok((bytes, summary, focus))
 }
 
 /// Tracks stream bytes → graph → bodies → joints, each through the container.
@@ -142,9 +147,9 @@ pub fn analyse(
     Ok((read.tracks, joints))
 }
 
-/// The full pipeline on a frame source.
-pub fn run<I>(
-    source: I,
+/// The full pipeline on the frame source `open` gives (called twice for the focus pass).
+pub fn run<F, I>(
+    open: F,
     source_name: &str,
     width: u32,
     height: u32,
@@ -152,6 +157,7 @@ pub fn run<I>(
     keep: Option<&Path>,
 ) -> Result<PipelineOutput, CliError>
 where
+    F: FnMut() -> Result<I, TrackError>,
     I: IntoIterator<Item = Result<GrayImage, TrackError>>,
 {
     if let Some(dir) = keep {
@@ -159,7 +165,7 @@ where
     }
     let mut times = StageTimes::default();
     let t = Instant::now();
-    let (tb, track_summary) = track(source, source_name, width, height, &params.track)?;
+    let (tb, track_summary, focus) = track(open, source_name, width, height, &params.track)?;
     times.track_s = t.elapsed().as_secs_f64();
     keep_file(keep, "tracks.bin", &tb)?;
     let (tracks, joints) = analyse(&tb, params, keep, &mut times)?;
@@ -169,6 +175,7 @@ where
     Ok(PipelineOutput {
         tracks,
         track_summary,
+        focus,
         joints,
         model,
         times,

@@ -75,6 +75,14 @@ pub struct HcsParams {
     /// connected again. Off by default: measured on 4 tools x 10 simulated seeds it rescues as many
     /// links as it splits into two bodies (which the joint stage then joins by a spurious joint).
     pub recluster_noise: bool,
+    /// Discard a cluster in which no feature clearly moved (none travelled more than
+    /// [`articulate_graph::STATIC_MOVING_MULTIPLE`] graph tolerances from its frame-0 position)
+    /// while some did not stay still either ([`crate::cluster_graph`] only): on. Such a cluster is
+    /// table features dragged a pixel or two by a shadow or an edge passing over them, which keep
+    /// their distances within the tolerance only because they hardly moved; a motion that small
+    /// cannot tell a body from the background. A cluster of features that all stayed still is the
+    /// background and is kept.
+    pub drop_drifting: bool,
 }
 
 impl Default for HcsParams {
@@ -82,6 +90,7 @@ impl Default for HcsParams {
         HcsParams {
             min_body_features: 4,
             recluster_noise: false,
+            drop_drifting: true,
             low_degree_removal: false,
             singleton_adoption: false,
             parallel: true,

@@ -53,7 +53,7 @@ pub use mincut::{min_cut, stoer_wagner_reference, MinCut};
 pub use testing::planted_graph;
 
 use articulate_format::{Kind, Payload};
-use articulate_graph::DistanceGraph;
+use articulate_graph::{DistanceGraph, Motion};
 use serde::{Deserialize, Serialize};
 
 /// Layout version of the bodies file.
@@ -227,6 +227,23 @@ pub fn cluster_graph(graph: DistanceGraph, params: &HcsParams) -> Result<BodySet
         }
         c.clusters
             .sort_by(|a, b| b.len().cmp(&a.len()).then(a[0].cmp(&b[0])));
+    }
+    if params.drop_drifting {
+        let tol = graph.tolerance.tolerance_px;
+        let motion: Vec<Motion> = graph
+            .features
+            .iter()
+            .map(|f| Motion::of(&f.positions, tol))
+            .collect();
+        let (kept, drifting): (Vec<_>, Vec<_>) = std::mem::take(&mut c.clusters)
+            .into_iter()
+            .partition(|cl| {
+                cl.iter().any(|&v| motion[v as usize] == Motion::Moving)
+                    || cl.iter().all(|&v| motion[v as usize] == Motion::Static)
+            });
+        c.clusters = kept;
+        c.noise.extend(drifting.into_iter().flatten());
+        c.noise.sort_unstable();
     }
     let bodies = c
         .clusters

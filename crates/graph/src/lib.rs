@@ -32,7 +32,9 @@
 
 mod build;
 
-pub use build::{build_graph, derive_tolerance, distance_ranges, Motion, Tolerance};
+pub use build::{
+    build_graph, derive_tolerance, distance_ranges, Motion, Tolerance, STATIC_MOVING_MULTIPLE,
+};
 
 use articulate_format::{Kind, Payload};
 use serde::{Deserialize, Serialize};

@@ -71,6 +71,7 @@
 
 mod detect;
 mod error;
+mod focus;
 mod gray;
 mod lk;
 mod pyramid;
@@ -89,6 +90,7 @@ use serde::{Deserialize, Serialize};
 
 pub use articulate_traj::Status;
 pub use error::TrackError;
+pub use focus::{track_frames_focused, FocusParams, FocusSummary};
 pub use gray::{GrayImage, LUMA_WEIGHTS};
 pub use source::{FolderSource, Y4mSource};
 
@@ -176,6 +178,9 @@ pub struct TrackerParams {
     pub redetect: bool,
     /// Frames between two re-detections: 10.
     pub redetect_every: u32,
+    /// The focus pass of [`track_frames_focused`]: more features where the first pass saw
+    /// motion. [`Tracker`] and [`track_frames`] ignore it.
+    pub focus: FocusParams,
 }
 
 impl Default for TrackerParams {
@@ -201,6 +206,7 @@ impl Default for TrackerParams {
             border_margin: 1.0,
             redetect: false,
             redetect_every: 10,
+            focus: FocusParams::default(),
         }
     }
 }
@@ -297,7 +303,7 @@ impl TrackerParams {
         if self.redetect_every == 0 {
             return bad("redetect_every must be at least 1".into());
         }
-        Ok(())
+        self.focus.validate()
     }
 
     /// The parameters as JSON text (for the tracks header's provenance).

@@ -6,7 +6,9 @@ use std::process::ExitCode;
 
 use articulate::cli::{self, CliError};
 use articulate_format::AtomicFile;
-use articulate_track::{FolderSource, GrayImage, TrackError, TrackerParams, Y4mSource};
+use articulate_track::{
+    FocusSummary, FolderSource, GrayImage, TrackError, TrackSummary, TrackerParams, Y4mSource,
+};
 use articulate_traj::TrackStreamWriter;
 use clap::Parser;
 
@@ -30,6 +32,10 @@ struct Args {
     /// Re-detect features where they were lost (new ids), every 10 frames.
     #[arg(long)]
     redetect: bool,
+    /// Track only the scene's features, without the focus pass that adds features where the
+    /// first pass saw motion (the focus pass reads the frames twice, so stdin never has it).
+    #[arg(long)]
+    no_focus: bool,
     /// Print timings per step as JSON on stderr.
     #[arg(long)]
     stats: bool,
@@ -87,31 +93,44 @@ fn open_source(frames: &str) -> Result<(Source, u32, u32), CliError> {
     Ok((Source::Y4m(y), w, h))
 }
 
-/// Track `source` into a tracks stream on `w`; a failure to write names the output (a closed
-/// pipe is success, see `cli`), any other failure is the input's.
+/// Track `source` into a tracks stream on `w` (reopening `frames` for the focus pass); a failure
+/// to write names the output (a closed pipe is success, see `cli`), any other failure is the
+/// input's.
 fn track_into<W: Write>(
     w: W,
     source: Source,
+    frames: &str,
     params: &TrackerParams,
     header: &articulate_traj::TrackHeader,
     out_name: &str,
-) -> Result<(W, articulate_track::TrackSummary), CliError> {
+) -> Result<(W, TrackSummary, FocusSummary), CliError> {
     let problem = |p| cli::write_problem(out_name, p);
     let mut stream = TrackStreamWriter::new(w, header).map_err(problem)?;
-    let summary =
-        articulate_track::track_frames(source, params, &mut stream, None).map_err(|e| match e {
-            TrackError::Write(p) => cli::write_problem(out_name, p),
-            other => CliError::input(other),
-        })?;
-    Ok((stream.finish().map_err(problem)?, summary))
+    let mut first = Some(source);
+    let open = || match first.take() {
+        Some(s) => Ok(s),
+        None => open_source(frames)
+            .map(|(s, _, _)| s)
+            .map_err(|e| TrackError::Image(e.to_string())),
+    };
+    let (summary, focus) =
+        articulate_track::track_frames_focused(open, params, &mut stream, None).map_err(
+            |e| match e {
+                TrackError::Write(p) => cli::write_problem(out_name, p),
+                other => CliError::input(other),
+            },
+        )?;
+    Ok((stream.finish().map_err(problem)?, summary, focus))
 }
 
 fn run(args: Args) -> Result<(), CliError> {
-    let params = TrackerParams {
+    let mut params = TrackerParams {
         max_features: args.max_features,
         redetect: args.redetect,
         ..TrackerParams::default()
     };
+    // A stream on stdin can be read once only.
+    params.focus.enabled = !args.no_focus && args.frames != "-";
     params
         .validate()
         .map_err(|e| CliError::Usage(e.to_string()))?;
@@ -121,33 +140,35 @@ fn run(args: Args) -> Result<(), CliError> {
         .output
         .as_ref()
         .map_or("<stdout>".to_string(), |p| p.display().to_string());
-    let summary = match args.output.as_deref().filter(|p| *p != Path::new("-")) {
+    let (summary, focus) = match args.output.as_deref().filter(|p| *p != Path::new("-")) {
         Some(path) => {
             let file = AtomicFile::create(path).map_err(|e| CliError::io(&out_name, e))?;
-            let (file, s) = track_into(file, source, &params, &header, &out_name)?;
+            let (file, s, f) =
+                track_into(file, source, &args.frames, &params, &header, &out_name)?;
             file.commit().map_err(|e| CliError::io(&out_name, e))?;
-            s
+            (s, f)
         }
         None => {
             if io::stdout().is_terminal() {
                 return Err(CliError::Usage("refusing to write binary tracks to the terminal: give -o PATH or pipe into articulate-graph".into()));
             }
             let stdout = io::stdout();
-            let (mut w, s) = track_into(
+            let (mut w, s, f) = track_into(
                 io::BufWriter::new(stdout.lock()),
                 source,
+                &args.frames,
                 &params,
                 &header,
                 &out_name,
             )?;
             w.flush().map_err(|e| CliError::io(&out_name, e))?;
-            s
+            (s, f)
         }
     };
     if args.stats {
         cli::print_stats(
             "articulate-track",
-            &serde_json::to_value(&summary).unwrap_or_default(),
+            &serde_json::json!({ "tracking": summary, "focus": focus }),
         );
     }
     Ok(())
