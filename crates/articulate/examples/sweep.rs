@@ -1,5 +1,6 @@
 //! Developer aid: structure success over seeds with parameter overrides from the environment
-//! (NFEAT, MINDIST, WINDOW, GRID=cols x rows). `cargo run --release -p articulate --example sweep -- OBJ1,OBJ2 SEEDS`
+//! (NFEAT, MINDIST, WINDOW, GRID=cols x rows, SHARE, NORECLUSTER, RECLUSTER, ADOPT, NOFOCUS,
+//! FOCUS_MD, FOCUS_N, FOCUS_R). `cargo run --release -p articulate --example sweep -- OBJ1,OBJ2 SEEDS`
 
 use articulate::eval;
 use articulate::pipeline::PipelineParams;
@@ -35,6 +36,24 @@ fn main() {
     }
     if std::env::var("NORECLUSTER").is_ok() {
         p.hcs.recluster_noise = false;
+    }
+    if std::env::var("RECLUSTER").is_ok() {
+        p.hcs.recluster_noise = true;
+    }
+    if std::env::var("ADOPT").is_ok() {
+        p.hcs.singleton_adoption = true;
+    }
+    if std::env::var("NOFOCUS").is_ok() {
+        p.track.focus.enabled = false;
+    }
+    if let Ok(v) = std::env::var("FOCUS_MD") {
+        p.track.focus.min_distance = v.parse().unwrap();
+    }
+    if let Ok(v) = std::env::var("FOCUS_N") {
+        p.track.focus.max_features = v.parse().unwrap();
+    }
+    if let Ok(v) = std::env::var("FOCUS_R") {
+        p.track.focus.radius_windows = v.parse().unwrap();
     }
     let report = |t: &eval::Trial| {
         if let Some(s) = &t.score {

@@ -15,8 +15,9 @@
 //! 3. The moving region is every pixel within [`FocusParams::radius_windows`] tracking windows of
 //!    a moved feature's frame-0 position. Detect up to [`FocusParams::max_features`] more corners
 //!    there, [`FocusParams::min_distance`] apart and from the first pass's features, in frame 0.
-//! 4. Track them through the frames read again, and write every frame with both passes' points
-//!    (the new ones get ids after the first pass's).
+//! 4. Track them, with a smaller window ([`FocusParams::window`]), through the frames read again,
+//!    and write every frame with both passes' points (the new ones get ids after the first
+//!    pass's).
 //!
 //! The features of pass 1 are tracked exactly as without the focus pass (a feature's track does
 //! not depend on the other features), so the focus pass only adds tracks. It reads the frames
@@ -45,7 +46,12 @@ pub struct FocusParams {
     /// Least distance between two features in the moving region (and to the first pass's),
     /// pixels: 5, a quarter of the tracking window (windows overlap, points stay distinct).
     pub min_distance: f32,
-    /// Radius of the moving region around each moved feature, in tracking windows: 2. A link
+    /// Side of the tracking window of the added features, pixels, odd: 11, about half the scene's.
+    /// The parts that need the focus pass are small or thin, and a window that straddles a
+    /// part's edge sees two motions and drifts; measured on the simulator's tools and toy, 11
+    /// halves the pivot error's p95 against 21 (and 7 or 9 do no better).
+    pub window: usize,
+    /// Radius of the moving region around each moved feature, in scene tracking windows: 2. A link
     /// with a few moved features along it is covered from end to end.
     pub radius_windows: f32,
     /// Least displacement that counts as motion, pixels: 1 (the paper: "small displacement of
@@ -64,6 +70,7 @@ impl Default for FocusParams {
             enabled: true,
             max_features: 500,
             min_distance: 5.0,
+            window: 11,
             radius_windows: 2.0,
             min_motion_px: 1.0,
             noise_multiple: 10.0,
@@ -80,6 +87,12 @@ impl FocusParams {
             return bad(format!(
                 "focus.max_features {} is above 1000000",
                 self.max_features
+            ));
+        }
+        if self.window % 2 == 0 || self.window < 3 || self.window > 127 {
+            return bad(format!(
+                "focus.window {} is not odd and in [3, 127]",
+                self.window
             ));
         }
         for (name, v, hi) in [
@@ -383,6 +396,7 @@ where
     let offset = summary.features_detected;
     let second = TrackerParams {
         redetect: false,
+        window: params.focus.window,
         ..params.clone()
     };
     drop(first);
