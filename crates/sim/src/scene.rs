@@ -96,17 +96,25 @@ impl Layout {
 struct ObjectPlan {
     base0: Pose2,
     q0: Vec<f64>,
-    /// World point the base turns about (object centre at frame 0).
+    /// World point the base turns about in the first push (object centre at frame 0).
     centre: Point,
+    /// The pushes, one after the other (see [`crate::MotionParams::pushes`]).
+    pushes: Vec<PushPlan>,
+    contact_link: usize,
+    contact_local: Point,
+    arm_direction: Point,
+    withdraw: bool,
+}
+
+/// One push of the exploration: how the base and each joint move during it, each in its own
+/// window of the push's time.
+#[derive(Clone, Debug)]
+struct PushPlan {
     base_shift: Point,
     base_turn: f64,
     base_window: [f64; 2],
     dq: Vec<f64>,
     windows: Vec<[f64; 2]>,
-    contact_link: usize,
-    contact_local: Point,
-    arm_direction: Point,
-    withdraw: bool,
 }
 
 fn window_progress(t: f64, w: [f64; 2]) -> f64 {
@@ -117,18 +125,26 @@ fn window_progress(t: f64, w: [f64; 2]) -> f64 {
 }
 
 impl ObjectPlan {
+    /// The state at push progress `t` in [0, 1]; push `i` of `n` takes `[i/n, (i+1)/n]`.
     fn state(&self, t: f64) -> ObjectState {
-        let eb = ease(window_progress(t, self.base_window));
-        let base = Pose2::translation(self.base_shift[0] * eb, self.base_shift[1] * eb)
-            .compose(&Pose2::rotation_about(self.centre, self.base_turn * eb))
-            .compose(&self.base0);
-        let joints = self
-            .q0
-            .iter()
-            .zip(&self.dq)
-            .zip(&self.windows)
-            .map(|((q, d), w)| q + d * ease(window_progress(t, *w)))
-            .collect();
+        let n = self.pushes.len().max(1) as f64;
+        let mut base = self.base0;
+        let mut centre = self.centre;
+        let mut joints = self.q0.clone();
+        for (i, push) in self.pushes.iter().enumerate() {
+            let local = (t * n - i as f64).clamp(0.0, 1.0);
+            let eb = ease(window_progress(local, push.base_window));
+            let moved = |e: f64| {
+                Pose2::translation(push.base_shift[0] * e, push.base_shift[1] * e)
+                    .compose(&Pose2::rotation_about(centre, push.base_turn * e))
+            };
+            base = moved(eb).compose(&base);
+            // The next push turns the base about where this one left the centre.
+            centre = moved(1.0).apply(centre);
+            for ((q, d), w) in joints.iter_mut().zip(&push.dq).zip(&push.windows) {
+                *q += d * ease(window_progress(local, *w));
+            }
+        }
         ObjectState { base, joints }
     }
 
@@ -284,7 +300,9 @@ fn plan_exploration(spec: &SceneSpec, seed: u64) -> ExplorationPlan {
         approach_end = 0;
         push_end = frames - 1;
     }
-    let push_frames = (push_end - approach_end).max(1) as f64;
+    let pushes = mp.pushes.max(1);
+    // Frames of one push: the pushes share the push phase equally.
+    let push_frames = ((push_end - approach_end).max(1) as f64 / pushes as f64).max(1.0);
     let mut rng = Rng::derive(seed, stream::MOTION);
     let (w, h) = (spec.width as f64, spec.height as f64);
     let mut placed: Vec<[f64; 4]> = Vec::new();
@@ -354,6 +372,53 @@ fn plan_exploration(spec: &SceneSpec, seed: u64) -> ExplorationPlan {
         let contact_local = contact_point(object, contact_link, fraction);
         let withdraw = rng.chance(mp.withdraw_probability);
         let jitter = rng.range(-mp.arm_angle_jitter_rad, mp.arm_angle_jitter_rad);
+        // Later pushes (none by default, so one-push scenes keep their random draws): new
+        // windows, amplitudes and directions, from where the previous push left each joint.
+        let mut later: Vec<(Vec<f64>, Vec<[f64; 2]>, [f64; 2], f64, f64, f64)> = Vec::new();
+        let mut q_end: Vec<f64> = q0.iter().zip(&dq).map(|(q, d)| q + d).collect();
+        for _ in 1..pushes {
+            let mut dq_k = vec![0.0; n];
+            let mut windows_k = vec![[0.0, 1.0]; n];
+            for (j, joint) in object.joints.iter().enumerate() {
+                windows_k[j] = sample_window(&mut rng);
+                let (range, reach) = match joint.kind {
+                    JointKind::Revolute => {
+                        let reach = object.links[joint.child]
+                            .vertices()
+                            .map(norm)
+                            .fold(1.0, f64::max);
+                        (mp.revolute_rad, reach)
+                    }
+                    JointKind::Prismatic => (mp.prismatic_px, 1.0),
+                };
+                let hi = range[1].min(speed_cap(reach, windows_k[j]).max(range[0]));
+                let amplitude = rng.range(range[0], hi.max(range[0]));
+                let mut sign = rng.sign();
+                let up = (joint.limits[1] - q_end[j]).max(0.0);
+                let down = (q_end[j] - joint.limits[0]).max(0.0);
+                if (sign > 0.0 && amplitude > up && down > up)
+                    || (sign < 0.0 && amplitude > down && up > down)
+                {
+                    sign = -sign;
+                }
+                let room = if sign > 0.0 { up } else { down };
+                dq_k[j] = sign * amplitude.min(room * 0.95);
+                q_end[j] += dq_k[j];
+            }
+            let window = sample_window(&mut rng);
+            let mut shift = rng.range(mp.base_translation_px[0], mp.base_translation_px[1]);
+            let mut turn_k = rng.range(mp.base_rotation_rad[0], mp.base_rotation_rad[1]);
+            let speed =
+                (shift + turn_k * radius) * EASE_PEAK / (push_frames * (window[1] - window[0]));
+            if speed > mp.max_speed_px_per_frame {
+                let f = mp.max_speed_px_per_frame / speed;
+                shift = (shift * f).max(mp.base_translation_px[0]);
+                turn_k = (turn_k * f).max(mp.base_rotation_rad[0]);
+            }
+            turn_k *= rng.sign();
+            let angle = rng.range(0.0, std::f64::consts::TAU);
+            later.push((dq_k, windows_k, window, shift, turn_k, angle));
+        }
 
         // Placement: random pose anywhere the object stays in view (and clear of the objects
         // already placed) during the whole push; otherwise the least bad of the attempts.
@@ -368,23 +433,39 @@ fn plan_exploration(spec: &SceneSpec, seed: u64) -> ExplorationPlan {
             let base0 = Pose2::new(c[0], c[1], theta)
                 .compose(&Pose2::translation(-centre_local[0], -centre_local[1]));
             let shift_angle = rng.range(0.0, std::f64::consts::TAU);
-            let plan = ObjectPlan {
-                base0,
-                q0: q0.clone(),
-                centre: c,
+            let mut push_plans = vec![PushPlan {
                 base_shift: [shift_mag * shift_angle.cos(), shift_mag * shift_angle.sin()],
                 base_turn: turn,
                 base_window,
                 dq: dq.clone(),
                 windows: windows.clone(),
+            }];
+            for (dq_k, windows_k, window, shift, turn_k, angle) in &later {
+                push_plans.push(PushPlan {
+                    base_shift: [shift * angle.cos(), shift * angle.sin()],
+                    base_turn: *turn_k,
+                    base_window: *window,
+                    dq: dq_k.clone(),
+                    windows: windows_k.clone(),
+                });
+            }
+            let plan = ObjectPlan {
+                base0,
+                q0: q0.clone(),
+                centre: c,
+                pushes: push_plans,
                 contact_link,
                 contact_local,
                 arm_direction: [1.0, 0.0],
                 withdraw,
             };
             let mut all = Vec::new();
-            for i in 0..=8 {
-                all.extend(object_vertices(object, &plan.state(i as f64 / 8.0)));
+            let samples = 8 * pushes;
+            for i in 0..=samples {
+                all.extend(object_vertices(
+                    object,
+                    &plan.state(i as f64 / samples as f64),
+                ));
             }
             let b = bounds(&all);
             let mut score = (m - b[0]).max(0.0)

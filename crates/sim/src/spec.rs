@@ -214,6 +214,12 @@ pub struct MotionParams {
     pub contact_lever_fraction: [f64; 2],
     /// Largest angle between the arm and the line from the object centre to the contact, radians.
     pub arm_angle_jitter_rad: f64,
+    /// Pushes in the exploration, one after the other, each moving the base and every joint in
+    /// its own time window with its own amplitude and direction: 1. In one push the joints of a
+    /// chain often move in proportion, and a pair of links that are not joined then moves as if
+    /// they were (the paper: "additional interactions will eventually provide evidence for
+    /// removing such joints"); the paper used several interactions for the wooden toy.
+    pub pushes: usize,
 }
 
 impl Default for MotionParams {
@@ -232,6 +238,7 @@ impl Default for MotionParams {
             placement_attempts: 400,
             contact_lever_fraction: [0.6, 0.85],
             arm_angle_jitter_rad: 0.6,
+            pushes: 1,
         }
     }
 }

@@ -236,13 +236,38 @@ fn max_relative_motion(truth: &GroundTruth, link: usize, reference: Option<usize
 }
 
 #[test]
+fn later_pushes_move_every_joint_again() {
+    let mut spec = paper_spec("toy");
+    spec.motion.pushes = 2;
+    spec.frames = 2 * DEFAULT_FRAMES;
+    for seed in 0..4 {
+        let mut scene = Scene::new(&spec, seed).unwrap();
+        let truth = scene.explore_truth().unwrap();
+        for j in &truth.joints {
+            let v = &j.values;
+            let (mid, end) = (v[spec.frames / 2], v[spec.frames - 1]);
+            assert!(
+                (end - mid).abs() > 0.05,
+                "seed {seed}: joint {} does not move in the second push",
+                j.name
+            );
+            assert!(v
+                .iter()
+                .all(|q| *q >= j.limits[0] - 1e-9 && *q <= j.limits[1] + 1e-9));
+        }
+    }
+    // The paper scenes are explored by one push.
+    assert_eq!(paper_spec("toy").motion.pushes, 1);
+}
+
+#[test]
 fn every_link_moves_relative_to_table_and_neighbours() {
     for name in PAPER_OBJECTS {
         for seed in 0..6 {
             let spec = paper_spec(name);
             let mut scene = Scene::new(&spec, seed).unwrap();
             let truth = scene.explore_truth().unwrap();
-            assert_eq!(truth.frame_count, DEFAULT_FRAMES);
+            assert_eq!(truth.frame_count, spec.frames);
             for link in 0..truth.links.len() {
                 let m = max_relative_motion(&truth, link, None);
                 assert!(
