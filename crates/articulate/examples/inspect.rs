@@ -81,9 +81,23 @@ fn main() {
             for &v in &b.vertices {
                 let f = &g.features[v as usize];
                 let p0 = f.positions[0];
-                let truth_end = truth.track_point(0, [p0[0] as f64, p0[1] as f64], f.positions.len() - 1).map(|q| [q[0] - p0[0] as f64, q[1] - p0[1] as f64]);
-                let steps: Vec<String> = f.positions.iter().step_by(6).map(|q| format!("({:.1},{:.1})", q[0] - p0[0], q[1] - p0[1])).collect();
-                println!("    feature {} at {:?} [{}]: {}  truth end {:?}", f.id, p0, label(p0), steps.join(" "), truth_end);
+                let truth_end = truth
+                    .track_point(0, [p0[0] as f64, p0[1] as f64], f.positions.len() - 1)
+                    .map(|q| [q[0] - p0[0] as f64, q[1] - p0[1] as f64]);
+                let steps: Vec<String> = f
+                    .positions
+                    .iter()
+                    .step_by(6)
+                    .map(|q| format!("({:.1},{:.1})", q[0] - p0[0], q[1] - p0[1]))
+                    .collect();
+                println!(
+                    "    feature {} at {:?} [{}]: {}  truth end {:?}",
+                    f.id,
+                    p0,
+                    label(p0),
+                    steps.join(" "),
+                    truth_end
+                );
             }
         }
     }
@@ -148,18 +162,43 @@ fn main() {
             let p0 = f.positions[0];
             truth
                 .track_point(0, [p0[0] as f64, p0[1] as f64], last)
-                .map(|q| ((q[0] - f.positions[last][0] as f64).hypot(q[1] - f.positions[last][1] as f64)) as f32)
+                .map(|q| {
+                    ((q[0] - f.positions[last][0] as f64).hypot(q[1] - f.positions[last][1] as f64))
+                        as f32
+                })
                 .unwrap_or(f32::INFINITY)
         };
         let labels: Vec<String> = g.features.iter().map(|f| label(f.positions[0])).collect();
         for want in ["link0", "link1", "link2", "link3"] {
-            let good: Vec<usize> = (0..g.features.len()).filter(|&v| labels[v] == want && err(v) < 0.6).collect();
-            let inside = g.edges.iter().filter(|e| good.contains(&(e[0] as usize)) && good.contains(&(e[1] as usize))).count();
+            let good: Vec<usize> = (0..g.features.len())
+                .filter(|&v| labels[v] == want && err(v) < 0.6)
+                .collect();
+            let inside = g
+                .edges
+                .iter()
+                .filter(|e| good.contains(&(e[0] as usize)) && good.contains(&(e[1] as usize)))
+                .count();
             let mut out_edges: std::collections::BTreeMap<String, usize> = Default::default();
             for e in &g.edges {
                 let (a, b) = (e[0] as usize, e[1] as usize);
-                if good.contains(&a) && !good.contains(&b) { *out_edges.entry(format!("{}{}", labels[b], if err(b) < 0.6 {"+"} else {"-"})).or_insert(0) += 1; }
-                if good.contains(&b) && !good.contains(&a) { *out_edges.entry(format!("{}{}", labels[a], if err(a) < 0.6 {"+"} else {"-"})).or_insert(0) += 1; }
+                if good.contains(&a) && !good.contains(&b) {
+                    *out_edges
+                        .entry(format!(
+                            "{}{}",
+                            labels[b],
+                            if err(b) < 0.6 { "+" } else { "-" }
+                        ))
+                        .or_insert(0) += 1;
+                }
+                if good.contains(&b) && !good.contains(&a) {
+                    *out_edges
+                        .entry(format!(
+                            "{}{}",
+                            labels[a],
+                            if err(a) < 0.6 { "+" } else { "-" }
+                        ))
+                        .or_insert(0) += 1;
+                }
             }
             let n = good.len();
             println!("good {want}: {n} features, {inside} of {} possible edges among them; edges out: {out_edges:?}", n * n.saturating_sub(1) / 2);
@@ -288,8 +327,10 @@ fn main() {
     }
     for p in &out.joints.pairs {
         println!(
-            "pair {:?}: {:?} conf {:.3} motion {:.2}px rot {:.3}",
-            p.bodies, p.relation, p.confidence, p.relative_motion_px, p.relative_rotation_rad
+            "pair {:?}: {:?} conf {:.3} motion {:.2}px rot {:.3} sigma {:.3} rms rigid/rev/pri/free {:.3}/{:.3}/{:.3}/{:.3} bic rev-pri {:.1} prior {:.1}",
+            p.bodies, p.relation, p.confidence, p.relative_motion_px, p.relative_rotation_rad,
+            p.noise_px, p.rms_px.rigid, p.rms_px.revolute, p.rms_px.prismatic, p.rms_px.free,
+            p.bic.revolute - p.bic.prismatic, p.revolute.prior_penalty
         );
     }
 }

@@ -83,6 +83,12 @@ pub struct HcsParams {
     /// cannot tell a body from the background. A cluster of features that all stayed still is the
     /// background and is kept.
     pub drop_drifting: bool,
+    /// Make every cluster rigid in fact, not only in its pairwise distances
+    /// ([`crate::cluster_graph`] only): remove members the cluster's least-squares rigid motion
+    /// does not carry within the graph's tolerance in every frame (a feature of the next link
+    /// near a hinge, a window sliding between two links), then give removed and noise features to
+    /// the body that carries them within the tolerance: on. See the `rigid` module.
+    pub rigid_cleanup: bool,
 }
 
 impl Default for HcsParams {
@@ -91,6 +97,7 @@ impl Default for HcsParams {
             min_body_features: 4,
             recluster_noise: false,
             drop_drifting: true,
+            rigid_cleanup: true,
             low_degree_removal: false,
             singleton_adoption: false,
             parallel: true,

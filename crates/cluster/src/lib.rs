@@ -46,6 +46,7 @@ pub mod mincut;
 pub mod testing;
 
 mod csr;
+mod rigid;
 
 pub use edgelist::{format_clusters, parse_edge_list, EdgeList};
 pub use hcs::{hcs, hcs_weighted, Clustering, HcsParams};
@@ -228,6 +229,15 @@ pub fn cluster_graph(graph: DistanceGraph, params: &HcsParams) -> Result<BodySet
         c.clusters
             .sort_by(|a, b| b.len().cmp(&a.len()).then(a[0].cmp(&b[0])));
     }
+    if params.rigid_cleanup {
+        rigid::rigid_cleanup(
+            &graph.features,
+            graph.tolerance.tolerance_px,
+            params.min_body_features as usize,
+            &mut c.clusters,
+            &mut c.noise,
+        );
+    }
     if params.drop_drifting {
         let tol = graph.tolerance.tolerance_px;
         let motion: Vec<Motion> = graph
@@ -235,9 +245,8 @@ pub fn cluster_graph(graph: DistanceGraph, params: &HcsParams) -> Result<BodySet
             .iter()
             .map(|f| Motion::of(&f.positions, tol))
             .collect();
-        let (kept, drifting): (Vec<_>, Vec<_>) = std::mem::take(&mut c.clusters)
-            .into_iter()
-            .partition(|cl| {
+        let (kept, drifting): (Vec<_>, Vec<_>) =
+            std::mem::take(&mut c.clusters).into_iter().partition(|cl| {
                 cl.iter().any(|&v| motion[v as usize] == Motion::Moving)
                     || cl.iter().all(|&v| motion[v as usize] == Motion::Static)
             });

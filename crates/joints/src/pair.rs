@@ -164,15 +164,34 @@ pub(crate) fn analyze(
     let prior_penalty = norm2(sub(pivot_img, o)) / (params.pivot_prior_scale * radius).powi(2);
     let mut bic = rss.zip(&k, |r, k| r / sigma2 + k * ln_n);
     bic.revolute += prior_penalty;
-    let posterior = softmax(&bic);
+    // A revolute joint whose arc is a straight line at the noise level is a slide. BIC counts
+    // every frame of every feature as an independent observation, but tracking errors persist
+    // over frames (a window that drifts keeps drifting), so a few features off by a fraction of
+    // a pixel make a tiny relative rotation "significant" over thousands of observations. When
+    // the arc's sagitta over the relative motion (chord L about the pivot at distance R:
+    // L²/8R) is below the noise σ and the rotation moves B's features by less than 3σ, no
+    // measurement tells the arc from a line: the revolute model is set aside.
+    let sigma = sigma2.sqrt();
+    let straight_arc = {
+        let b_centre = add(cb, o);
+        let reach = norm2(sub(pivot_img, b_centre)).sqrt().max(1e-9);
+        let sagitta = relative_motion_px * relative_motion_px / (8.0 * reach);
+        let turn_px = range_of(&rho) * inertia_b.sqrt();
+        (sagitta < sigma && turn_px < 3.0 * sigma).then_some((sagitta, turn_px))
+    };
+    let mut choice = bic;
+    if straight_arc.is_some() {
+        choice.revolute = f64::INFINITY;
+    }
+    let posterior = softmax(&choice);
     let points = ((na + nb) * frames) as f64;
     let rms = rss.map(|r| (r / points).sqrt());
     let order = [
-        (Relation::Unobserved, bic.stationary),
-        (Relation::Rigid, bic.rigid),
-        (Relation::Revolute, bic.revolute),
-        (Relation::Prismatic, bic.prismatic),
-        (Relation::Disconnected, bic.free),
+        (Relation::Unobserved, choice.stationary),
+        (Relation::Rigid, choice.rigid),
+        (Relation::Revolute, choice.revolute),
+        (Relation::Prismatic, choice.prismatic),
+        (Relation::Disconnected, choice.free),
     ];
     let (relation, _) = order
         .iter()
@@ -266,7 +285,12 @@ pub(crate) fn analyze(
         max_displacement_frames: [disp.1 as u32, disp.2 as u32],
         revolute: rev_ev,
         prismatic: pri_ev,
-        note: String::new(),
+        note: straight_arc.map_or(String::new(), |(sagitta, turn)| {
+            format!(
+                "revolute set aside: its arc is straight at the noise level (sagitta {sagitta:.3} px, \
+                 turn {turn:.3} px, noise {sigma:.3} px)"
+            )
+        }),
     };
     (ev, joint)
 }

@@ -492,13 +492,9 @@ mod tests {
 
     fn run(frames: &[GrayImage], params: &TrackerParams) -> (Vec<u8>, TrackSummary, FocusSummary) {
         let mut w = TrackStreamWriter::new(Vec::new(), &TrackHeader::new(320, 240, "t")).unwrap();
-        let (s, f) = track_frames_focused(
-            || Ok(frames.iter().cloned().map(Ok)),
-            params,
-            &mut w,
-            None,
-        )
-        .unwrap();
+        let (s, f) =
+            track_frames_focused(|| Ok(frames.iter().cloned().map(Ok)), params, &mut w, None)
+                .unwrap();
         (w.finish().unwrap(), s, f)
     }
 
@@ -545,8 +541,7 @@ mod tests {
         let mut on_square = 0;
         for t in tracks.tracks.iter().filter(|t| t.id >= first_pass) {
             let p = t.positions[0];
-            if (150.0..180.0).contains(&p[0]) && (110.0..140.0).contains(&p[1]) && t.end.is_none()
-            {
+            if (150.0..180.0).contains(&p[0]) && (110.0..140.0).contains(&p[1]) && t.end.is_none() {
                 let q = t.positions[t.positions.len() - 1];
                 assert!(
                     (q[0] - p[0] - 5.5).abs() < 0.3 && (q[1] - p[1]).abs() < 0.3,

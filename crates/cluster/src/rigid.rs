@@ -1,0 +1,211 @@
+//! Rigid-motion consistency of the clusters (see [`crate::HcsParams::rigid_cleanup`]).
+//!
+//! HCS keeps a vertex in a cluster when it has constant distances to more than half of it. A
+//! feature on the neighbouring link close to a hinge passes that test (it hardly moves relative to
+//! either link), and so does a feature whose window straddles two links and slides between them.
+//! Such a feature bends the body's rigid motion and, with it, every joint estimated from it. So
+//! each cluster is fitted, frame by frame, with the least-squares rigid motion of its members
+//! (2-D Kabsch), and the member that strays farthest from it is removed while it strays more than
+//! the graph's tolerance (the distance change the graph itself calls "constant"), one at a time,
+//! since an outlier also pulls the fit. A removed feature, and a noise feature, then joins the
+//! body whose fitted motion carries it within the tolerance in every frame, the closest one if
+//! several do.
+
+use articulate_graph::FeatureTrack;
+
+/// The per-frame rigid motion of a set of features: rotation (cos, sin) and translation taking
+/// frame-0 positions to frame-k positions.
+struct RigidMotion {
+    frames: Vec<([f64; 2], [f64; 2])>,
+}
+
+impl RigidMotion {
+    fn fit(features: &[FeatureTrack], members: &[u32]) -> RigidMotion {
+        let frames = features
+            .get(members[0] as usize)
+            .map_or(0, |f| f.positions.len());
+        let mut out = Vec::with_capacity(frames);
+        let n = members.len() as f64;
+        for k in 0..frames {
+            let (mut c0, mut ck) = ([0.0f64; 2], [0.0f64; 2]);
+            for &m in members {
+                let f = &features[m as usize];
+                c0[0] += f.positions[0][0] as f64 / n;
+                c0[1] += f.positions[0][1] as f64 / n;
+                ck[0] += f.positions[k][0] as f64 / n;
+                ck[1] += f.positions[k][1] as f64 / n;
+            }
+            let (mut dot, mut cross) = (0.0, 0.0);
+            for &m in members {
+                let f = &features[m as usize];
+                let p = [
+                    f.positions[0][0] as f64 - c0[0],
+                    f.positions[0][1] as f64 - c0[1],
+                ];
+                let q = [
+                    f.positions[k][0] as f64 - ck[0],
+                    f.positions[k][1] as f64 - ck[1],
+                ];
+                dot += p[0] * q[0] + p[1] * q[1];
+                cross += p[0] * q[1] - p[1] * q[0];
+            }
+            let theta = cross.atan2(dot);
+            let (s, c) = theta.sin_cos();
+            let t = [
+                ck[0] - (c * c0[0] - s * c0[1]),
+                ck[1] - (s * c0[0] + c * c0[1]),
+            ];
+            out.push(([c, s], t));
+        }
+        RigidMotion { frames: out }
+    }
+
+    /// Largest distance, over frames, between where the motion carries the feature's frame-0
+    /// position and where the feature was seen.
+    fn stray(&self, f: &FeatureTrack) -> f64 {
+        let p0 = [f.positions[0][0] as f64, f.positions[0][1] as f64];
+        self.frames
+            .iter()
+            .zip(&f.positions)
+            .map(|(([c, s], t), q)| {
+                let x = c * p0[0] - s * p0[1] + t[0];
+                let y = s * p0[0] + c * p0[1] + t[1];
+                (x - q[0] as f64).hypot(y - q[1] as f64)
+            })
+            .fold(0.0, f64::max)
+    }
+}
+
+/// Remove from each cluster the members its rigid motion does not carry within `tolerance_px`,
+/// drop clusters left smaller than `min_size`, then give every removed or noise feature to the
+/// body that carries it best within the tolerance. Clusters stay sorted, largest first (ties by
+/// smallest vertex), noise sorted.
+pub(crate) fn rigid_cleanup(
+    features: &[FeatureTrack],
+    tolerance_px: f32,
+    min_size: usize,
+    clusters: &mut Vec<Vec<u32>>,
+    noise: &mut Vec<u32>,
+) {
+    let tol = tolerance_px as f64;
+    let min_size = min_size.max(2);
+    let mut loose: Vec<u32> = std::mem::take(noise);
+    let mut kept: Vec<(Vec<u32>, RigidMotion)> = Vec::new();
+    for mut members in std::mem::take(clusters) {
+        let motion = loop {
+            if members.len() < min_size {
+                break None;
+            }
+            let motion = RigidMotion::fit(features, &members);
+            let (worst, stray) = members
+                .iter()
+                .enumerate()
+                .map(|(i, &m)| (i, motion.stray(&features[m as usize])))
+                .fold((0, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a });
+            if stray <= tol {
+                break Some(motion);
+            }
+            loose.push(members.remove(worst));
+        };
+        match motion {
+            Some(m) => kept.push((members, m)),
+            None => loose.extend(members),
+        }
+    }
+    loose.sort_unstable();
+    for v in loose {
+        let f = &features[v as usize];
+        let best = kept
+            .iter()
+            .enumerate()
+            .map(|(k, (_, m))| (k, m.stray(f)))
+            .filter(|&(_, s)| s <= tol)
+            .fold(None, |a: Option<(usize, f64)>, b| match a {
+                Some(a) if a.1 <= b.1 => Some(a),
+                _ => Some(b),
+            });
+        match best {
+            Some((k, _)) => kept[k].0.push(v),
+            None => noise.push(v),
+        }
+    }
+    for (members, _) in &mut kept {
+        members.sort_unstable();
+    }
+    *clusters = kept.into_iter().map(|(m, _)| m).collect();
+    clusters.sort_by(|a, b| b.len().cmp(&a.len()).then(a[0].cmp(&b[0])));
+    noise.sort_unstable();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A feature at `p` moved by rotation `theta(k)` about `c` plus translation `t(k)`.
+    fn track(
+        id: u32,
+        p: [f32; 2],
+        frames: usize,
+        pose: impl Fn(usize) -> (f32, [f32; 2], [f32; 2]),
+    ) -> FeatureTrack {
+        let positions = (0..frames)
+            .map(|k| {
+                let (theta, c, t) = pose(k);
+                let (s, co) = theta.sin_cos();
+                let d = [p[0] - c[0], p[1] - c[1]];
+                [
+                    c[0] + co * d[0] - s * d[1] + t[0],
+                    c[1] + s * d[0] + co * d[1] + t[1],
+                ]
+            })
+            .collect();
+        FeatureTrack { id, positions }
+    }
+
+    #[test]
+    fn a_feature_of_the_other_link_leaves_and_joins_its_own_body() {
+        let frames = 20;
+        let still = |_k: usize| (0.0f32, [0.0f32, 0.0], [0.0f32, 0.0]);
+        // Link B turns about (100, 100) by up to 0.5 rad.
+        let turn = |k: usize| (0.025 * k as f32, [100.0f32, 100.0], [0.0f32, 0.0]);
+        let mut features = Vec::new();
+        for i in 0..8 {
+            features.push(track(i, [40.0 + 7.0 * i as f32, 100.0], frames, still));
+        }
+        for i in 0..8 {
+            features.push(track(8 + i, [110.0 + 7.0 * i as f32, 100.0], frames, turn));
+        }
+        // Feature 16 lies on B 12 px from the hinge, but HCS put it in A's cluster.
+        features.push(track(16, [112.0, 100.0], frames, turn));
+        let mut clusters = vec![(0..8).chain([16]).collect::<Vec<u32>>(), (8..16).collect()];
+        let mut noise = vec![];
+        rigid_cleanup(&features, 1.0, 4, &mut clusters, &mut noise);
+        assert_eq!(clusters[0], (8..17).collect::<Vec<u32>>());
+        assert_eq!(clusters[1], (0..8).collect::<Vec<u32>>());
+        assert!(noise.is_empty());
+    }
+
+    #[test]
+    fn a_drifting_feature_becomes_noise_and_small_clusters_go() {
+        let frames = 10;
+        let still = |_k: usize| (0.0f32, [0.0f32, 0.0], [0.0f32, 0.0]);
+        let mut features: Vec<FeatureTrack> = (0..6)
+            .map(|i| track(i, [10.0 * i as f32, 0.0], frames, still))
+            .collect();
+        // Slides 0.3 px per frame: 2.7 px off by the end.
+        features.push(track(6, [30.0, 20.0], frames, |k| {
+            (0.0, [0.0, 0.0], [0.3 * k as f32, 0.0])
+        }));
+        let mut clusters = vec![(0..7).collect::<Vec<u32>>()];
+        let mut noise = vec![];
+        rigid_cleanup(&features, 1.0, 4, &mut clusters, &mut noise);
+        assert_eq!(clusters, vec![(0..6).collect::<Vec<u32>>()]);
+        assert_eq!(noise, vec![6]);
+        // With 4 required and 3 consistent members left, the cluster dissolves.
+        let mut clusters = vec![vec![0, 1, 2, 6]];
+        let mut noise = vec![];
+        rigid_cleanup(&features, 1.0, 4, &mut clusters, &mut noise);
+        assert!(clusters.is_empty());
+        assert_eq!(noise, vec![0, 1, 2, 6]);
+    }
+}
