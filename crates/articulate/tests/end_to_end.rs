@@ -1,18 +1,18 @@
 //! End to end against ground truth: simulated pushes of the paper's objects (fixed seeds) go
 //! through the whole pipeline and the learned structure is compared with the true one.
 //!
-//! The four one-joint tools are held to the rate `articulate eval` measures over 30 seeds (see
+//! Each object is held to the rate `articulate eval` measures over 30 seeds (see
 //! docs/results.md), on its first six seeds: at least `min_correct` of them must give exactly the
-//! true structure, and every correct one must place the pivot within 5 px. (The bar is the
-//! measured rate rounded down, a regression guard; issue 2 asks for every trial.) The wooden toy does not yet come out
-//! right (its links carry too few well-tracked features; docs/results.md); its test holds what
-//! does: the toy is separated from the table, and no joint is reported to the table.
+//! true structure, every correct one must place each pivot within 3 px and each prismatic axis
+//! within 3°. (The bar is the measured rate on these seeds, a regression guard; issue 2 asks for
+//! every trial, which the wooden toy does not reach yet.) In every trial of the toy, right or
+//! wrong, the table is one body with no joint to it.
 
 use articulate::eval;
 use articulate::pipeline::PipelineParams;
 use articulate::score::BodyLabel;
 
-fn tool(object: &str, min_correct: usize) {
+fn object(object: &str, min_correct: usize) {
     let seeds = 0..6u64;
     let mut correct = 0;
     let mut problems = Vec::new();
@@ -28,13 +28,30 @@ fn tool(object: &str, min_correct: usize) {
             correct += 1;
             for e in &s.revolute_errors_px {
                 assert!(
-                    *e < 5.0,
+                    *e < 3.0,
                     "{object} seed {seed}: revolute joint {e:.2} px from the truth"
+                );
+            }
+            for e in &s.prismatic_axis_errors_deg {
+                assert!(
+                    *e < 3.0,
+                    "{object} seed {seed}: prismatic axis {e:.2}° from the truth"
                 );
             }
         } else {
             problems.push(format!("seed {seed}: {:?}", s.problems));
         }
+        let tables = s
+            .body_labels
+            .iter()
+            .filter(|l| **l == BodyLabel::Table)
+            .count();
+        assert_eq!(tables, 1, "{object} seed {seed}: {:?}", s.problems);
+        assert!(
+            !s.problems.iter().any(|p| p.contains("(Table)")),
+            "{object} seed {seed}: a joint to the table: {:?}",
+            s.problems
+        );
     }
     assert!(
         correct >= min_correct,
@@ -44,37 +61,25 @@ fn tool(object: &str, min_correct: usize) {
 
 #[test]
 fn scissors() {
-    tool("scissors", 6);
+    object("scissors", 6);
 }
 
 #[test]
 fn shears() {
-    tool("shears", 5);
+    object("shears", 6);
 }
 
 #[test]
 fn pliers() {
-    tool("pliers", 4);
+    object("pliers", 6);
 }
 
 #[test]
 fn stapler() {
-    tool("stapler", 6);
+    object("stapler", 6);
 }
 
 #[test]
-fn toy_is_separated_from_the_table() {
-    let t = eval::trial("toy", 0, &PipelineParams::default(), None).expect("trial runs");
-    let s = t.score.expect("scored");
-    let tables = s
-        .body_labels
-        .iter()
-        .filter(|l| **l == BodyLabel::Table)
-        .count();
-    assert_eq!(tables, 1, "{:?}", s.problems);
-    assert!(
-        !s.problems.iter().any(|p| p.contains("(Table)")),
-        "a joint to the table: {:?}",
-        s.problems
-    );
+fn toy() {
+    object("toy", 3);
 }

@@ -77,11 +77,12 @@ pub struct HcsParams {
     pub recluster_noise: bool,
     /// Discard a cluster in which no feature clearly moved (none travelled more than
     /// [`articulate_graph::STATIC_MOVING_MULTIPLE`] graph tolerances from its frame-0 position)
-    /// while some did not stay still either ([`crate::cluster_graph`] only): on. Such a cluster is
+    /// while most did not stay still either ([`crate::cluster_graph`] only): on. Such a cluster is
     /// table features dragged a pixel or two by a shadow or an edge passing over them, which keep
     /// their distances within the tolerance only because they hardly moved; a motion that small
-    /// cannot tell a body from the background. A cluster of features that all stayed still is the
-    /// background and is kept.
+    /// cannot tell a body from the background. A cluster most of whose features stayed still is
+    /// the background and is kept (the rigid cleanup may give it features that moved a little
+    /// more than the tolerance).
     pub drop_drifting: bool,
     /// Make every cluster rigid in fact, not only in its pairwise distances
     /// ([`crate::cluster_graph`] only): remove members the cluster's least-squares rigid motion

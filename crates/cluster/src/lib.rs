@@ -247,8 +247,11 @@ pub fn cluster_graph(graph: DistanceGraph, params: &HcsParams) -> Result<BodySet
             .collect();
         let (kept, drifting): (Vec<_>, Vec<_>) =
             std::mem::take(&mut c.clusters).into_iter().partition(|cl| {
-                cl.iter().any(|&v| motion[v as usize] == Motion::Moving)
-                    || cl.iter().all(|&v| motion[v as usize] == Motion::Static)
+                let still = cl
+                    .iter()
+                    .filter(|&&v| motion[v as usize] == Motion::Static)
+                    .count();
+                cl.iter().any(|&v| motion[v as usize] == Motion::Moving) || 2 * still > cl.len()
             });
         c.clusters = kept;
         c.noise.extend(drifting.into_iter().flatten());
@@ -300,9 +303,75 @@ mod tests {
     }
 
     #[test]
+    fn clusters_that_only_drifted_are_noise() {
+        // Three groups, each a clique: still features with one that moved 1.5 tolerances (the
+        // background), five that all moved 1.5 to 2.5 tolerances (dragged), five that moved 10.
+        let frames = 5;
+        let moved = |id: u32, x: f32, by: f32| FeatureTrack {
+            id,
+            positions: (0..frames)
+                .map(|k| [x + by * k as f32 / (frames - 1) as f32, 20.0])
+                .collect(),
+        };
+        let mut features = Vec::new();
+        for i in 0..6 {
+            features.push(moved(i, 5.0 * i as f32, 0.0));
+        }
+        features.push(moved(6, 31.0, 1.5));
+        for i in 0..5 {
+            features.push(moved(7 + i, 5.0 * i as f32, 1.5 + 0.25 * i as f32));
+        }
+        for i in 0..5 {
+            features.push(moved(12 + i, 5.0 * i as f32, 10.0));
+        }
+        let mut edges = Vec::new();
+        for group in [0..7u32, 7..12, 12..17] {
+            for a in group.clone() {
+                for b in a + 1..group.end {
+                    edges.push([a, b]);
+                }
+            }
+        }
+        let g = DistanceGraph {
+            width: 64,
+            height: 48,
+            frames: frames as u32,
+            features,
+            edges,
+            tolerance: Tolerance {
+                tolerance_px: 1.0,
+                jitter_px: 0.1,
+                neighbour_range_px: 0.2,
+                method: "fixed".into(),
+            },
+            dropped_features: 0,
+        };
+        let params = HcsParams {
+            rigid_cleanup: false,
+            ..HcsParams::default()
+        };
+        let set = cluster_graph(g.clone(), &params).unwrap();
+        let got: Vec<Vec<u32>> = set.bodies.iter().map(|b| b.vertices.clone()).collect();
+        assert_eq!(got, vec![(0..7).collect::<Vec<u32>>(), (12..17).collect()]);
+        assert_eq!(set.noise, (7..12).collect::<Vec<u32>>());
+        let keep_all = HcsParams {
+            drop_drifting: false,
+            ..params
+        };
+        assert_eq!(cluster_graph(g, &keep_all).unwrap().bodies.len(), 3);
+    }
+
+    #[test]
     fn bodies_round_trip_and_validate() {
         let p = testing::planted_partition(120, 2, 0.5, 0.1, 3);
-        let set = cluster_graph(graph(p.n, p.edges.clone()), &HcsParams::default()).unwrap();
+        // The planted graph has no geometry (every feature sits still at one point), so the
+        // geometric checks after HCS would take every noise vertex into a body.
+        let hcs_only = HcsParams {
+            rigid_cleanup: false,
+            drop_drifting: false,
+            ..HcsParams::default()
+        };
+        let set = cluster_graph(graph(p.n, p.edges.clone()), &hcs_only).unwrap();
         set.validate().unwrap();
         let got: Vec<Vec<u32>> = set.bodies.iter().map(|b| b.vertices.clone()).collect();
         assert_eq!(got, p.bodies);
