@@ -5,6 +5,8 @@
 //! The binary-level tests (pipe equals run, bad inputs, end to end per object) live beside the
 //! binaries in `crates/articulate/tests/`, where cargo provides their paths.
 
+pub mod fuzzing;
+
 use articulate_traj::{FrameRecord, TrackHeader, TrackPoint, TrackSet, TrackSetBuilder};
 
 /// A small hand-made scene, the same on every machine: a static background grid, a sliding link

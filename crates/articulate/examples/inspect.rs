@@ -307,7 +307,7 @@ fn main() {
                     errs.join(" ")
                 );
             }
-            println!("link{l} feature {:>3}: window on link {:>3.0}%  tracked to frame {end:>2}{}  error {:.2} px", t.id, 100.0 * on as f64 / 441.0,
+            println!("link{l} feature {:>3} at ({:.0},{:.0}): window on link {:>3.0}%  tracked to frame {end:>2}{}  error {:.2} px", t.id, p0[0], p0[1], 100.0 * on as f64 / 441.0,
                 t.end.map_or(String::new(), |e| format!(" ({:?})", e.1)), ((got[0] as f64 - want[0]).powi(2) + (got[1] as f64 - want[1]).powi(2)).sqrt());
         }
     }

@@ -442,7 +442,14 @@ fn run(args: Args) -> Result<(), CliError> {
                 cli::read_checked(&joints, "joints", articulate_joints::JointSet::validate)?;
             let model =
                 articulate_model::build_model(&js, &articulate_model::ModelParams::default());
-            let plan = task::plan_from_learned(&js, &model, angle.to_radians())?;
+            // The planner's errors ("no revolute joint") are about this file: name it.
+            let plan =
+                task::plan_from_learned(&js, &model, angle.to_radians()).map_err(|e| match e {
+                    CliError::Input(m) => {
+                        CliError::Input(format!("{}: {m}", cli::input_name(&joints)))
+                    }
+                    other => other,
+                })?;
             let text = serde_json::to_string_pretty(&plan).map_err(CliError::input)?;
             println!("{text}");
             Ok(())
@@ -458,6 +465,14 @@ fn run(args: Args) -> Result<(), CliError> {
                 cli::read_checked(&joints, "joints", articulate_joints::JointSet::validate)?;
             let src = FolderSource::open(&frames).map_err(CliError::input)?;
             let n = js.bodies.graph.frames as usize;
+            // A scene cut off before its first frame is a valid (empty) joints file; `n - 1`
+            // below must not underflow on it.
+            if n == 0 {
+                return Err(CliError::Input(format!(
+                    "{}: the learned scene has no frame to draw on",
+                    cli::input_name(&joints)
+                )));
+            }
             let k = frame.unwrap_or(n.saturating_sub(1));
             if k >= n {
                 return Err(CliError::Usage(format!(

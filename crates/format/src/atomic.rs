@@ -10,13 +10,31 @@ use std::path::{Path, PathBuf};
 /// commit, the temporary file is removed.
 pub struct AtomicFile {
     target: PathBuf,
-    temp: PathBuf,
+    /// `None` when writing straight into a target that is not a regular file (see `create`).
+    temp: Option<PathBuf>,
     writer: Option<BufWriter<File>>,
 }
 
 impl AtomicFile {
     /// Start writing `target` (its folder must exist).
+    ///
+    /// A target that exists and is not a regular file (`/dev/null`, a named pipe, a terminal) is
+    /// written directly: renaming a temporary file over it would replace the device or pipe with a
+    /// plain file (as root, `-o /dev/null` would destroy `/dev/null`), and such a target holds no
+    /// previous output to protect. A symbolic link is followed, so the file it points to is
+    /// replaced and the link survives.
     pub fn create(target: &Path) -> io::Result<Self> {
+        let target = resolve_links(target)?;
+        if let Ok(meta) = fs::metadata(&target) {
+            if !meta.is_file() && !meta.is_dir() {
+                let file = fs::OpenOptions::new().write(true).open(&target)?;
+                return Ok(AtomicFile {
+                    target,
+                    temp: None,
+                    writer: Some(BufWriter::new(file)),
+                });
+            }
+        }
         let name = target.file_name().ok_or_else(|| {
             io::Error::new(io::ErrorKind::InvalidInput, "output path has no file name")
         })?;
@@ -26,22 +44,27 @@ impl AtomicFile {
         let temp = target.with_file_name(temp_name);
         let file = File::create(&temp)?;
         Ok(AtomicFile {
-            target: target.to_path_buf(),
-            temp,
+            target,
+            temp: Some(temp),
             writer: Some(BufWriter::new(file)),
         })
     }
-    /// The temporary path being written (readable while writing: a killed writer leaves it behind).
+    /// The temporary path being written (readable while writing: a killed writer leaves it
+    /// behind); the target itself when it is not a regular file.
     pub fn temp_path(&self) -> &Path {
-        &self.temp
+        self.temp.as_deref().unwrap_or(&self.target)
     }
     /// Flush, sync and rename into place.
     pub fn commit(mut self) -> io::Result<()> {
         let w = self.writer.take().expect("writer present until commit");
         let file = w.into_inner().map_err(|e| e.into_error())?;
+        let Some(temp) = self.temp.take() else {
+            // A device or pipe: nothing to rename, and fsync is meaningless (EINVAL on some).
+            return Ok(());
+        };
         file.sync_all()?;
         drop(file);
-        fs::rename(&self.temp, &self.target)
+        fs::rename(&temp, &self.target)
     }
 }
 
@@ -63,9 +86,33 @@ impl Write for AtomicFile {
 impl Drop for AtomicFile {
     fn drop(&mut self) {
         if self.writer.take().is_some() {
-            let _ = fs::remove_file(&self.temp);
+            if let Some(temp) = &self.temp {
+                let _ = fs::remove_file(temp);
+            }
         }
     }
+}
+
+/// Follow symbolic links (a bounded number of hops, so a link loop is an error, not a hang) to the
+/// path that will be written.
+fn resolve_links(target: &Path) -> io::Result<PathBuf> {
+    let mut path = target.to_path_buf();
+    for _ in 0..40 {
+        match fs::symlink_metadata(&path) {
+            Ok(m) if m.file_type().is_symlink() => {
+                let link = fs::read_link(&path)?;
+                path = match path.parent() {
+                    Some(dir) => dir.join(link),
+                    None => link,
+                };
+            }
+            _ => return Ok(path),
+        }
+    }
+    Err(io::Error::new(
+        io::ErrorKind::InvalidInput,
+        "too many levels of symbolic links",
+    ))
 }
 
 /// Write a whole file atomically with `fill`.
@@ -101,6 +148,28 @@ mod tests {
         );
         write_atomic(&p, |w| w.write_all(b"new")).unwrap();
         assert_eq!(fs::read(&p).unwrap(), b"new");
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn links_are_followed_and_devices_written_in_place() {
+        let dir =
+            std::env::temp_dir().join(format!("articulate-atomic-dev-{}", std::process::id()));
+        fs::create_dir_all(&dir).unwrap();
+        let real = dir.join("real.bin");
+        let link = dir.join("link.bin");
+        fs::write(&real, b"old").unwrap();
+        std::os::unix::fs::symlink("real.bin", &link).unwrap();
+        write_atomic(&link, |w| w.write_all(b"new")).unwrap();
+        assert!(fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink());
+        assert_eq!(fs::read(&real).unwrap(), b"new");
+        // /dev/null stays a device (renaming over it would replace it with a plain file).
+        write_atomic(Path::new("/dev/null"), |w| w.write_all(b"discarded")).unwrap();
+        assert!(!fs::metadata("/dev/null").unwrap().is_file());
         fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -155,6 +155,9 @@ pub enum Problem {
         "payload length {0} bytes exceeds the limit of {MAX_PAYLOAD_LEN} bytes (corrupt header?)"
     )]
     TooLarge(u64),
+    /// A streamed record claims to be larger than any record this build reads.
+    #[error("record length {0} bytes exceeds the limit of {MAX_RECORD_LEN} bytes (corrupt file?)")]
+    RecordTooLarge(u64),
     /// The file ends early.
     #[error("file is truncated: {0}")]
     Truncated(String),
@@ -492,7 +495,9 @@ impl<R: Read> StreamReader<R> {
         }
         if len > MAX_RECORD_LEN {
             self.done = true;
-            return Err(Problem::TooLarge(len as u64));
+            // Not `TooLarge`: that names the 1 GiB payload limit, and a user reading the message
+            // would look for the wrong number.
+            return Err(Problem::RecordTooLarge(len as u64));
         }
         let mut bytes = Vec::new();
         (&mut self.inner).take(len as u64).read_to_end(&mut bytes)?;

@@ -26,7 +26,7 @@ pub struct Tolerance {
     /// Median over features of the median distance range to their nearest neighbours in frame 0
     /// (mostly on the same rigid body, so this is the typical range of a rigid pair).
     pub neighbour_range_px: f32,
-    /// `"derived"` or `"fixed"`.
+    /// `"derived"`, `"fixed"`, or `"none"` (fewer than two frames: no motion to measure, no edges).
     pub method: String,
 }
 
@@ -384,13 +384,7 @@ pub fn build_graph(tracks: &TrackSet, params: &GraphParams) -> Result<DistanceGr
             )));
         }
     }
-    if tracks.frames < 2 {
-        return Err(GraphError::TooFewFrames(tracks.frames));
-    }
     let complete = tracks.complete();
-    if complete.len() < 2 {
-        return Err(GraphError::TooFewFeatures(complete.len()));
-    }
     let features: Vec<FeatureTrack> = complete
         .iter()
         .map(|t| FeatureTrack {
@@ -398,6 +392,28 @@ pub fn build_graph(tracks: &TrackSet, params: &GraphParams) -> Result<DistanceGr
             positions: t.positions.clone(),
         })
         .collect();
+    let dropped_features = (tracks.tracks.len() - complete.len()) as u32;
+    // Too little evidence is an answer, not an error: a scene of one frame (or none) shows no
+    // motion, so no distance is known to stay constant and there is no edge (every pair would
+    // pass the distance test over a single frame). The later stages carry the empty result
+    // through, and the model says why it has no structure.
+    if tracks.frames < 2 {
+        return Ok(DistanceGraph {
+            width: tracks.header.width,
+            height: tracks.header.height,
+            frames: tracks.frames,
+            features,
+            edges: Vec::new(),
+            tolerance: Tolerance {
+                tolerance_px: params.tolerance_px.unwrap_or(params.min_tolerance_px),
+                jitter_px: 0.0,
+                neighbour_range_px: 0.0,
+                method: "none".into(),
+            },
+            dropped_features,
+        });
+    }
+    // Fewer than two features need no special case: they have no pair, hence no edge.
     let tolerance = match params.tolerance_px {
         Some(t) => Tolerance {
             tolerance_px: t,
@@ -452,7 +468,7 @@ pub fn build_graph(tracks: &TrackSet, params: &GraphParams) -> Result<DistanceGr
         features,
         edges,
         tolerance,
-        dropped_features: (tracks.tracks.len() - complete.len()) as u32,
+        dropped_features,
     })
 }
 
@@ -563,16 +579,39 @@ mod tests {
     }
 
     #[test]
-    fn too_little_data_is_an_error() {
+    fn too_little_data_gives_an_empty_graph() {
+        // One frame: the features are kept, but no distance was seen to stay constant.
         let mut b = TrackSetBuilder::new(TrackHeader::new(10, 10, "t"));
         b.push(&FrameRecord {
             frame: 0,
-            points: vec![TrackPoint::tracked(0, 1.0, 1.0)],
+            points: vec![
+                TrackPoint::tracked(0, 1.0, 1.0),
+                TrackPoint::tracked(1, 5.0, 1.0),
+            ],
         })
         .unwrap();
-        assert!(matches!(
-            build_graph(&b.build(), &GraphParams::default()),
-            Err(GraphError::TooFewFrames(1))
-        ));
+        let g = build_graph(&b.build(), &GraphParams::default()).unwrap();
+        g.validate().unwrap();
+        assert_eq!((g.frames, g.features.len(), g.edges.len()), (1, 2, 0));
+        assert_eq!(g.tolerance.method, "none");
+        // No frame and no feature at all.
+        let g = build_graph(
+            &TrackSetBuilder::new(TrackHeader::new(10, 10, "t")).build(),
+            &GraphParams::default(),
+        )
+        .unwrap();
+        g.validate().unwrap();
+        assert!(g.features.is_empty() && g.edges.is_empty());
+        // Two frames, one feature: no pair, no edge.
+        let mut b = TrackSetBuilder::new(TrackHeader::new(10, 10, "t"));
+        for f in 0..2 {
+            b.push(&FrameRecord {
+                frame: f,
+                points: vec![TrackPoint::tracked(0, 1.0, 1.0)],
+            })
+            .unwrap();
+        }
+        let g = build_graph(&b.build(), &GraphParams::default()).unwrap();
+        assert_eq!((g.features.len(), g.edges.len()), (1, 0));
     }
 }

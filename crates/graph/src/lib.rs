@@ -42,15 +42,10 @@ use serde::{Deserialize, Serialize};
 /// Layout version of the graph file.
 pub const GRAPH_VERSION: u16 = 1;
 
-/// Errors of the graph stage.
+/// Errors of the graph stage. Too little data (fewer than two frames or features) is not one: it
+/// gives a graph without edges, so that the model can say the scene showed no motion.
 #[derive(Debug, thiserror::Error)]
 pub enum GraphError {
-    /// Too few features survived the whole interaction to build anything.
-    #[error("only {0} features were tracked through the whole sequence; at least 2 are needed")]
-    TooFewFeatures(usize),
-    /// The track set has fewer than two frames: no motion was observed.
-    #[error("the tracks hold {0} frame(s); at least 2 are needed to observe motion")]
-    TooFewFrames(u32),
     /// A parameter is out of range.
     #[error("invalid parameter: {0}")]
     BadParams(String),
@@ -108,6 +103,17 @@ impl DistanceGraph {
                 return Err(format!(
                     "vertex {k} (feature {}) has a non-finite position",
                     f.id
+                ));
+            }
+            // Finite is not enough: the joint fits square coordinates, and 1e30 squared is not.
+            if let Some(p) = f
+                .positions
+                .iter()
+                .find(|p| !articulate_traj::plausible_position(self.width, self.height, p[0], p[1]))
+            {
+                return Err(format!(
+                    "vertex {k} (feature {}) is at ({:?}, {:?}), far outside the {}x{} image",
+                    f.id, p[0], p[1], self.width, self.height
                 ));
             }
         }

@@ -85,9 +85,6 @@ pub enum JointsError {
     /// The input body set is inconsistent.
     #[error("invalid body set: {0}")]
     InvalidInput(String),
-    /// Fewer than two frames: no motion can have been observed.
-    #[error("the trajectories hold {0} frame(s); at least 2 are needed to observe motion")]
-    TooFewFrames(u32),
     /// A parameter is out of range.
     #[error("invalid parameter: {0}")]
     BadParams(String),
@@ -563,15 +560,15 @@ pub fn find_joints(bodies: BodySet, params: &JointParams) -> Result<JointSet, Jo
     bodies.graph.validate().map_err(JointsError::InvalidInput)?;
     check_bodies(&bodies).map_err(JointsError::InvalidInput)?;
     let frames = bodies.graph.frames;
-    if frames < 2 {
-        return Err(JointsError::TooFewFrames(frames));
-    }
     let g = &bodies.graph;
+    // Fewer than two frames show no motion: every pair is unobserved. That is an answer (the
+    // model says the scene held too little evidence), not an error.
+    let no_motion = frames < 2;
     let data: Vec<Option<fit::BodyData>> = bodies
         .bodies
         .par_iter()
         .map(|b| {
-            if (b.vertices.len() as u32) < params.min_body_features {
+            if no_motion || (b.vertices.len() as u32) < params.min_body_features {
                 return None;
             }
             let pts: Vec<Vec<[f64; 2]>> = (0..frames as usize)
@@ -646,7 +643,17 @@ pub fn find_joints(bodies: BodySet, params: &JointParams) -> Result<JointSet, Jo
                     };
                     pair::analyze(ids, a, b, support, pair_sigma2, params)
                 }
-                _ => (unobserved(ids, sigma, params), None),
+                _ => {
+                    let note = if no_motion {
+                        format!("the trajectories hold {frames} frame(s): no motion observed")
+                    } else {
+                        format!(
+                            "a body has fewer than {} features: not analysed",
+                            params.min_body_features
+                        )
+                    };
+                    (unobserved(ids, sigma, note), None)
+                }
             }
         })
         .collect();
@@ -723,7 +730,7 @@ fn support_of(
     pair::Support { count, centroid }
 }
 
-fn unobserved(ids: [u32; 2], sigma: f64, params: &JointParams) -> PairEvidence {
+fn unobserved(ids: [u32; 2], sigma: f64, note: String) -> PairEvidence {
     let zero = ModelScores {
         stationary: 0.0,
         rigid: 0.0,
@@ -766,9 +773,6 @@ fn unobserved(ids: [u32; 2], sigma: f64, params: &JointParams) -> PairEvidence {
             paper_residual_px: 0.0,
             off_axis_px: 0.0,
         },
-        note: format!(
-            "a body has fewer than {} features: not analysed",
-            params.min_body_features
-        ),
+        note,
     }
 }

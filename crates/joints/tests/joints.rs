@@ -413,11 +413,25 @@ fn validate_catches_tampering() {
 
 #[test]
 fn bad_inputs_are_errors() {
-    let set = body_set(W, H, &[still(grid(0.0, 0.0, 3, 3, 5.0), 1, false)], 0.1, 1);
-    assert!(matches!(
-        find_joints(set, &JointParams::default()),
-        Err(JointsError::TooFewFrames(1))
-    ));
+    // One frame shows no motion: every pair is unobserved, which is an answer, not an error.
+    let set = body_set(
+        W,
+        H,
+        &[
+            still(grid(0.0, 0.0, 3, 3, 5.0), 1, false),
+            still(grid(100.0, 100.0, 3, 3, 5.0), 1, false),
+        ],
+        0.1,
+        1,
+    );
+    let j = find_joints(set, &JointParams::default()).expect("one frame");
+    j.validate().expect("valid joint set");
+    assert!(j.joints.is_empty());
+    assert!(!j.pairs.is_empty());
+    assert!(j
+        .pairs
+        .iter()
+        .all(|p| p.relation == Relation::Unobserved && p.note.contains("1 frame")));
     let set = body_set(W, H, &[still(grid(0.0, 0.0, 3, 3, 5.0), 5, false)], 0.1, 1);
     let p = JointParams {
         penalty: -1.0,

@@ -299,6 +299,12 @@ pub struct Model {
     /// Every pair's relation.
     #[serde(default)]
     pub relations: Vec<ModelRelation>,
+    /// Why the scene held too little evidence to learn any structure, when it did: fewer than two
+    /// frames, no feature tracked through the sequence, no rigid body, or no body that moved
+    /// relative to another. Such a model is an answer ("nothing to learn here"), not an error;
+    /// the field is left out when the model rests on observed motion.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub insufficient_evidence: Option<String>,
 }
 
 /// Parameters of model building.
@@ -621,7 +627,50 @@ pub fn build_model(js: &JointSet, params: &ModelParams) -> Model {
         background: background.map(|b| set.bodies[b].id),
         noise_px: js.noise_px as f64,
         relations,
+        insufficient_evidence: insufficient_evidence(js),
     }
+}
+
+/// Why `js` holds too little evidence for a kinematic structure, if it does (see
+/// [`Model::insufficient_evidence`]). The checks go from the most basic lack to the least, so the
+/// message names the first thing missing.
+fn insufficient_evidence(js: &JointSet) -> Option<String> {
+    let g = &js.bodies.graph;
+    if g.frames < 2 {
+        return Some(format!(
+            "the scene has {} frame(s): no motion can be observed",
+            g.frames
+        ));
+    }
+    if g.features.is_empty() {
+        return Some(if g.dropped_features == 0 {
+            "no feature was found to track (are the frames blank: all black or all white?)".into()
+        } else {
+            format!(
+                "none of the {} features found was tracked through all {} frames",
+                g.dropped_features, g.frames
+            )
+        });
+    }
+    if js.bodies.bodies.is_empty() {
+        return Some(format!(
+            "no rigid body: the {} features tracked through the sequence share no constant distances",
+            g.features.len()
+        ));
+    }
+    if js.bodies.bodies.len() == 1 {
+        return Some(
+            "nothing moved relative to anything else: the whole scene is one rigid body".into(),
+        );
+    }
+    if js.pairs.iter().all(|p| p.relation == Relation::Unobserved) {
+        return Some(
+            "no body moved relative to another beyond the tracking noise, or the bodies that did \
+             hold too few features to tell"
+                .into(),
+        );
+    }
+    None
 }
 
 /// The axis line of a model joint (its `axis` is already oriented parent → child).

@@ -147,6 +147,15 @@ pub enum TrackRecord {
     Frame(FrameRecord),
 }
 
+/// Whether a tracked position is plausible in a `width` x `height` image: within the image
+/// extended by its own size on every side. A tracker ends a feature that leaves the image, so a
+/// position far outside is corrupt input; and bounding coordinates keeps every distance, square
+/// and fit of the later stages finite (a coordinate of 1e30 is finite, its square is not).
+pub fn plausible_position(width: u32, height: u32, x: f32, y: f32) -> bool {
+    let (w, h) = (width as f32, height as f32);
+    x.is_finite() && y.is_finite() && x >= -w && x <= 2.0 * w && y >= -h && y <= 2.0 * h
+}
+
 /// Writes a tracks stream frame by frame.
 pub struct TrackStreamWriter<W: Write> {
     inner: StreamWriter<W>,
@@ -332,6 +341,13 @@ impl TrackSetBuilder {
                 return Err(format!(
                     "feature {} has a non-finite position ({}, {}) in frame {}",
                     p.id, p.x, p.y, rec.frame
+                ));
+            }
+            if tracked && !plausible_position(self.header.width, self.header.height, p.x, p.y) {
+                // `{:?}`: Display writes 1e30 as 31 digits.
+                return Err(format!(
+                    "feature {} is at ({:?}, {:?}) in frame {}, far outside the {}x{} image",
+                    p.id, p.x, p.y, rec.frame, self.header.width, self.header.height
                 ));
             }
             match self.index.get(&p.id) {

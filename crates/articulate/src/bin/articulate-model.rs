@@ -40,6 +40,14 @@ struct Args {
 fn run(args: Args) -> Result<(), CliError> {
     let joints: JointSet = cli::read_checked(&args.input, "joints", JointSet::validate)?;
     let model = articulate_model::build_model(&joints, &ModelParams::default());
+    // Not an error (the model is the answer), but a pipe's user should not have to read the JSON
+    // to learn that nothing could be learned.
+    if let Some(why) = &model.insufficient_evidence {
+        eprintln!(
+            "articulate-model: note: {}: too little evidence: {why}",
+            cli::input_name(&args.input)
+        );
+    }
     let json = model.to_json_pretty();
     Output::from_arg(args.output.as_deref()).write_with(|w| {
         w.write_all(json.as_bytes())

@@ -113,13 +113,11 @@ fn track_into<W: Write>(
             .map(|(s, _, _)| s)
             .map_err(|e| TrackError::Image(e.to_string())),
     };
-    let (summary, focus) =
-        articulate_track::track_frames_focused(open, params, &mut stream, None).map_err(
-            |e| match e {
-                TrackError::Write(p) => cli::write_problem(out_name, p),
-                other => CliError::input(other),
-            },
-        )?;
+    let (summary, focus) = articulate_track::track_frames_focused(open, params, &mut stream, None)
+        .map_err(|e| match e {
+            TrackError::Write(p) => cli::write_problem(out_name, p),
+            other => CliError::input(other),
+        })?;
     Ok((stream.finish().map_err(problem)?, summary, focus))
 }
 
@@ -143,8 +141,7 @@ fn run(args: Args) -> Result<(), CliError> {
     let (summary, focus) = match args.output.as_deref().filter(|p| *p != Path::new("-")) {
         Some(path) => {
             let file = AtomicFile::create(path).map_err(|e| CliError::io(&out_name, e))?;
-            let (file, s, f) =
-                track_into(file, source, &args.frames, &params, &header, &out_name)?;
+            let (file, s, f) = track_into(file, source, &args.frames, &params, &header, &out_name)?;
             file.commit().map_err(|e| CliError::io(&out_name, e))?;
             (s, f)
         }

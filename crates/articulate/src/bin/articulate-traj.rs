@@ -133,15 +133,17 @@ fn run(args: Args) -> Result<(), CliError> {
                     .map(|_| ())
                     .map_err(|p| cli::write_problem(&name, p))
             })?;
+            // Say what was lost as well as what was kept: a user recovering a killed run needs
+            // to know where the stream stopped.
+            let how = match &r.truncation {
+                Some(m) => format!("was cut off ({m})"),
+                None => "was already complete".into(),
+            };
             eprintln!(
-                "articulate-traj: recovered {} complete frames of {} features into {name}{}",
+                "articulate-traj: {} {how}; recovered {} complete frames of {} features into {name}",
+                cli::input_name(&input),
                 r.tracks.frames,
                 r.tracks.tracks.len(),
-                if r.truncated {
-                    ""
-                } else {
-                    " (the input was already complete)"
-                }
             );
             Ok(())
         }
