@@ -58,7 +58,7 @@ use articulate_graph::{DistanceGraph, Motion};
 use serde::{Deserialize, Serialize};
 
 /// Layout version of the bodies file.
-pub const BODIES_VERSION: u16 = 1;
+pub const BODIES_VERSION: u16 = 2;
 
 /// Errors of the cluster stage.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

@@ -118,7 +118,8 @@ impl fmt::Display for Kind {
 pub trait Payload: serde::Serialize + serde::de::DeserializeOwned {
     /// The kind written in the header.
     const KIND: Kind;
-    /// The layout version written in the header; readers refuse newer versions.
+    /// The layout version written in the header; readers refuse any other version (newer: upgrade;
+    /// older: the stage must run again).
     const VERSION: u16;
 }
 
@@ -143,6 +144,14 @@ pub enum Problem {
     /// The file was written by a newer version of the format.
     #[error("{kind} format version {found} is newer than this build supports (up to {supported}); upgrade articulate")]
     NewerVersion {
+        kind: Kind,
+        found: u16,
+        supported: u16,
+    },
+    /// The file was written by an older version of the format, whose layout this build does not
+    /// read.
+    #[error("{kind} format version {found} is older than this build reads ({supported}); run the stage that wrote it again")]
+    OlderVersion {
         kind: Kind,
         found: u16,
         supported: u16,
@@ -307,6 +316,14 @@ pub fn read_header_for<R: Read>(
     }
     if version == 0 {
         return Err(Problem::BadHeader("version 0 does not exist".into()));
+    }
+    // A build decodes exactly its own layout of each kind: an older layout is not misread.
+    if version < supported {
+        return Err(Problem::OlderVersion {
+            kind: expected,
+            found: version,
+            supported,
+        });
     }
     if flags & !FLAG_STREAMED != 0 {
         return Err(Problem::BadHeader(format!("unknown flags {flags:#x}")));
@@ -604,7 +621,7 @@ mod tests {
     }
 
     #[test]
-    fn wrong_kind_and_newer_version() {
+    fn wrong_kind_and_other_versions() {
         #[derive(serde::Serialize, serde::Deserialize, Debug)]
         struct Q;
         impl Payload for Q {
@@ -629,13 +646,24 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("newer"), "{e}");
+        // And a reader of a newer layout refuses the older file instead of misreading it.
+        #[derive(serde::Serialize, serde::Deserialize, Debug)]
+        struct Newer;
+        impl Payload for Newer {
+            const KIND: Kind = Kind::Bodies;
+            const VERSION: u16 = 3;
+        }
+        let e = decode::<Newer, _>(&mut v.as_slice(), "f")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("older") && e.contains("again"), "{e}");
     }
 
     #[test]
     fn huge_length_does_not_allocate() {
         let h = Header {
             kind: Kind::Bodies as u16,
-            version: 1,
+            version: P::VERSION,
             streamed: false,
             payload_len: 1 << 60,
             payload_crc: 0,
@@ -644,7 +672,7 @@ mod tests {
         assert!(matches!(e.problem, Problem::TooLarge(_)));
         let h = Header {
             kind: Kind::Bodies as u16,
-            version: 1,
+            version: P::VERSION,
             streamed: false,
             payload_len: MAX_PAYLOAD_LEN,
             payload_crc: 0,

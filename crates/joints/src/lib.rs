@@ -77,7 +77,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Layout version of the joints file.
-pub const JOINTS_VERSION: u16 = 1;
+pub const JOINTS_VERSION: u16 = 2;
 
 /// Errors of the joint stage.
 #[derive(Debug, thiserror::Error)]
