@@ -6,7 +6,7 @@
 //! after one pass over the frames it knows where the motion happened. The focus pass
 //! ([`track_frames_focused`]) uses that:
 //!
-//! 1. Track the scene's features as usual (the paper's pass), keeping the records in memory.
+//! 1. Track the scene's features as usual (the paper's pass), writing each frame as it comes.
 //! 2. Survey the motion: a feature moved when its displacement from frame 0, less the frame's
 //!    median displacement (the camera's or the table's motion), exceeded the larger of
 //!    [`FocusParams::min_motion_px`] and [`FocusParams::noise_multiple`] times the tracks' own
@@ -16,13 +16,14 @@
 //!    a moved feature's frame-0 position. Detect up to [`FocusParams::max_features`] more corners
 //!    there, [`FocusParams::min_distance`] apart and from the first pass's features, in frame 0.
 //! 4. Track them, with a smaller window ([`FocusParams::window`]), through the frames read again,
-//!    and write every frame with both passes' points (the new ones get ids after the first
-//!    pass's).
+//!    and write them as a supplementary pass of the tracks stream
+//!    ([`articulate_traj::TrackRecord::Pass`]; the new features get ids after the first pass's).
 //!
 //! The features of pass 1 are tracked exactly as without the focus pass (a feature's track does
 //! not depend on the other features), so the focus pass only adds tracks. It reads the frames
-//! twice: the source must be re-readable (a folder or a file, not a pipe). Memory holds the first
-//! pass's records (16 bytes per feature and frame) until the second pass writes them.
+//! twice: the source must be re-readable (a folder or a file, not a pipe). Both passes stream:
+//! memory does not grow with the number of frames, and a stream cut off in the second pass still
+//! holds the whole first pass.
 
 use std::io::Write;
 use std::time::{Duration, Instant};
@@ -348,30 +349,6 @@ where
     })??;
     let mut decode = t0.elapsed();
     let mut tracker = Tracker::new(params.clone(), &first)?;
-    let mut records = vec![tracker.record().clone()];
-    let mut frame_stats = vec![*tracker.last_stats()];
-    let mut survey = MotionSurvey::first(tracker.record());
-    for frame in frames {
-        let t = Instant::now();
-        let frame = frame?;
-        decode += t.elapsed();
-        let r = tracker.step(&frame)?;
-        survey.observe(r);
-        records.push(r.clone());
-        frame_stats.push(*tracker.last_stats());
-    }
-    let mut summary = tracker.summary();
-    summary.timings.decode += decode;
-    let (moved, threshold) = survey.moved(&params.focus);
-    let existing: Vec<[f32; 2]> = records[0].points.iter().map(|p| [p.x, p.y]).collect();
-    let t = Instant::now();
-    let added = focus_points(&first, params, &moved, &existing)?;
-    summary.timings.detect += t.elapsed();
-    let focus = FocusSummary {
-        moved: moved.len() as u32,
-        motion_threshold_px: threshold,
-        added: added.len() as u32,
-    };
     let mut write = Duration::ZERO;
     let mut emit = |record: &FrameRecord, s: FrameStats| -> Result<(), TrackError> {
         let t = Instant::now();
@@ -385,21 +362,43 @@ where
         }
         Ok(())
     };
+    let existing: Vec<[f32; 2]> = tracker.record().points.iter().map(|p| [p.x, p.y]).collect();
+    let mut survey = MotionSurvey::first(tracker.record());
+    emit(tracker.record(), *tracker.last_stats())?;
+    let mut frames_seen = 1usize;
+    for frame in frames {
+        let t = Instant::now();
+        let frame = frame?;
+        decode += t.elapsed();
+        tracker.step(&frame)?;
+        survey.observe(tracker.record());
+        emit(tracker.record(), *tracker.last_stats())?;
+        frames_seen += 1;
+    }
+    let mut summary = tracker.summary();
+    summary.timings.decode += decode;
+    let (moved, threshold) = survey.moved(&params.focus);
+    let t = Instant::now();
+    let added = focus_points(&first, params, &moved, &existing)?;
+    summary.timings.detect += t.elapsed();
+    drop(first);
+    let focus = FocusSummary {
+        moved: moved.len() as u32,
+        motion_threshold_px: threshold,
+        added: added.len() as u32,
+    };
     if added.is_empty() {
-        for (r, s) in records.iter().zip(&frame_stats) {
-            emit(r, *s)?;
-        }
         summary.timings.write += write;
         return Ok((summary, focus));
     }
-    // Pass 2: the added features, through the frames read again; new ids after pass 1's.
+    // Pass 2: the added features, through the frames read again, written as a supplementary
+    // pass of the stream; new ids after pass 1's.
     let offset = summary.features_detected;
     let second = TrackerParams {
         redetect: false,
         window: params.focus.window,
         ..params.clone()
     };
-    drop(first);
     let mut frames = open()?.into_iter();
     let t = Instant::now();
     let first = frames.next().ok_or_else(|| TrackError::NoFrames {
@@ -408,53 +407,53 @@ where
     let mut decode = t.elapsed();
     let mut extra = Tracker::with_points(second, &first, &added)?;
     drop(first);
-    let mut merged = FrameRecord {
-        frame: 0,
-        points: Vec::new(),
+    let shifted = |r: &FrameRecord| FrameRecord {
+        frame: r.frame,
+        points: r
+            .points
+            .iter()
+            .map(|p| {
+                let mut p = *p;
+                p.id += offset;
+                p
+            })
+            .collect(),
     };
-    let merge = |merged: &mut FrameRecord, a: &FrameRecord, b: &FrameRecord| {
-        merged.frame = a.frame;
-        merged.points.clear();
-        merged.points.extend_from_slice(&a.points);
-        merged.points.extend(b.points.iter().map(|p| {
-            let mut p = *p;
-            p.id += offset;
-            p
-        }));
+    {
+        let t = Instant::now();
+        writer.begin_pass(offset)?;
+        write += t.elapsed();
+    }
+    let mut emit = |record: &FrameRecord, s: FrameStats| -> Result<(), TrackError> {
+        let t = Instant::now();
+        writer.frame(record)?;
+        let dt = t.elapsed();
+        write += dt;
+        if let Some(f) = stats.as_mut() {
+            let mut s = s;
+            s.timings.write = dt;
+            f(&s);
+        }
+        Ok(())
     };
-    let combine = |a: &FrameStats, b: &FrameStats| FrameStats {
-        frame: a.frame,
-        alive: a.alive + b.alive,
-        ended: a.ended + b.ended,
-        detected: a.detected + b.detected,
-        timings: {
-            let mut t = a.timings;
-            t.add(&b.timings);
-            t
-        },
-    };
-    merge(&mut merged, &records[0], extra.record());
-    emit(&merged, combine(&frame_stats[0], extra.last_stats()))?;
+    emit(&shifted(extra.record()), *extra.last_stats())?;
     let mut k = 1;
     for frame in frames {
         let t = Instant::now();
         let frame = frame?;
         decode += t.elapsed();
-        if k >= records.len() {
+        if k >= frames_seen {
             return Err(TrackError::Image(format!(
-                "the frame source gave more than {} frames when read again for the focus pass",
-                records.len()
+                "the frame source gave more than {frames_seen} frames when read again for the focus pass"
             )));
         }
         extra.step(&frame)?;
-        merge(&mut merged, &records[k], extra.record());
-        emit(&merged, combine(&frame_stats[k], extra.last_stats()))?;
+        emit(&shifted(extra.record()), *extra.last_stats())?;
         k += 1;
     }
-    if k != records.len() {
+    if k != frames_seen {
         return Err(TrackError::Image(format!(
-            "the frame source gave {k} frames when read again for the focus pass, {} the first time",
-            records.len()
+            "the frame source gave {k} frames when read again for the focus pass, {frames_seen} the first time"
         )));
     }
     let mut s2 = extra.summary();

@@ -33,7 +33,7 @@ use articulate_format::{FormatError, Kind, Problem, StreamReader, StreamWriter};
 use serde::{Deserialize, Serialize};
 
 /// Layout version of the tracks stream.
-pub const TRACKS_VERSION: u16 = 1;
+pub const TRACKS_VERSION: u16 = 2;
 
 /// Errors of the trajectory store.
 #[derive(Debug, thiserror::Error)]
@@ -145,6 +145,13 @@ pub enum TrackRecord {
     Header(TrackHeader),
     /// One per frame, in order.
     Frame(FrameRecord),
+    /// A supplementary pass starts: the frames from 0 again, each holding only new features, all
+    /// with ids from `first_id` on (the tracker's focus pass). It must cover every frame of the
+    /// first pass; a reader of a stream cut off inside it keeps the first pass only.
+    Pass {
+        /// Smallest id of the pass's features.
+        first_id: u32,
+    },
 }
 
 /// Whether a tracked position is plausible in a `width` x `height` image: within the image
@@ -160,6 +167,8 @@ pub fn plausible_position(width: u32, height: u32, x: f32, y: f32) -> bool {
 pub struct TrackStreamWriter<W: Write> {
     inner: StreamWriter<W>,
     next_frame: u32,
+    /// Frames of the first pass, once a supplementary pass began.
+    first_pass_frames: Option<u32>,
 }
 
 impl<W: Write> TrackStreamWriter<W> {
@@ -170,7 +179,22 @@ impl<W: Write> TrackStreamWriter<W> {
         Ok(TrackStreamWriter {
             inner,
             next_frame: 0,
+            first_pass_frames: None,
         })
+    }
+    /// Start a supplementary pass (see [`TrackRecord::Pass`]): frames from 0 again, holding only
+    /// features with ids from `first_id` on. The previous pass must be complete.
+    pub fn begin_pass(&mut self, first_id: u32) -> Result<(), Problem> {
+        let first = *self.first_pass_frames.get_or_insert(self.next_frame);
+        if self.next_frame != first {
+            return Err(Problem::Invalid(format!(
+                "a pass of {} frames ended before the first pass's {first}",
+                self.next_frame
+            )));
+        }
+        self.inner.record(&TrackRecord::Pass { first_id })?;
+        self.next_frame = 0;
+        Ok(())
     }
     /// Append the next frame (frames must be consecutive from 0).
     pub fn frame(&mut self, record: &FrameRecord) -> Result<(), Problem> {
@@ -187,6 +211,14 @@ impl<W: Write> TrackStreamWriter<W> {
     }
     /// Close the stream.
     pub fn finish(self) -> Result<W, Problem> {
+        if let Some(first) = self.first_pass_frames {
+            if self.next_frame != first {
+                return Err(Problem::Invalid(format!(
+                    "the last pass holds {} frames, the first pass {first}",
+                    self.next_frame
+                )));
+            }
+        }
         self.inner.finish()
     }
 }
@@ -307,6 +339,8 @@ pub struct TrackSetBuilder {
     frames: u32,
     index: BTreeMap<u32, usize>,
     tracks: Vec<Track>,
+    /// A supplementary pass in progress: its smallest id and its own tracks.
+    pass: Option<(u32, Box<TrackSetBuilder>)>,
 }
 
 impl TrackSetBuilder {
@@ -317,10 +351,49 @@ impl TrackSetBuilder {
             frames: 0,
             index: BTreeMap::new(),
             tracks: Vec::new(),
+            pass: None,
         }
     }
-    /// Add the next frame.
+
+    /// Start a supplementary pass (see [`TrackRecord::Pass`]), closing the previous one.
+    pub fn begin_pass(&mut self, first_id: u32) -> Result<(), String> {
+        self.close_pass()?;
+        self.pass = Some((
+            first_id,
+            Box::new(TrackSetBuilder::new(self.header.clone())),
+        ));
+        Ok(())
+    }
+
+    /// Merge a complete supplementary pass into the first.
+    fn close_pass(&mut self) -> Result<(), String> {
+        let Some((first_id, pass)) = self.pass.take() else {
+            return Ok(());
+        };
+        if pass.frames != self.frames {
+            return Err(format!(
+                "a supplementary pass holds {} frames, the first pass {}",
+                pass.frames, self.frames
+            ));
+        }
+        for t in pass.tracks {
+            if t.id < first_id || self.index.contains_key(&t.id) {
+                return Err(format!(
+                    "feature {} of the pass from id {first_id} is not a new feature",
+                    t.id
+                ));
+            }
+            self.index.insert(t.id, self.tracks.len());
+            self.tracks.push(t);
+        }
+        Ok(())
+    }
+
+    /// Add the next frame (of the supplementary pass, when one began).
     pub fn push(&mut self, rec: &FrameRecord) -> Result<(), String> {
+        if let Some((_, pass)) = self.pass.as_mut() {
+            return pass.push(rec);
+        }
         if rec.frame != self.frames {
             return Err(format!(
                 "frame {} follows frame {} (frames must be consecutive from 0)",
@@ -402,8 +475,16 @@ impl TrackSetBuilder {
         self.frames += 1;
         Ok(())
     }
-    /// Finish.
+    /// Finish a complete stream: a supplementary pass must cover every frame.
+    pub fn finish(mut self) -> Result<TrackSet, String> {
+        self.close_pass()?;
+        Ok(self.build())
+    }
+
+    /// Finish a stream cut off anywhere: a supplementary pass in progress is dropped (its tracks
+    /// do not reach the last frame).
     pub fn build(mut self) -> TrackSet {
+        self.pass = None;
         self.tracks.sort_by_key(|t| t.id);
         TrackSet {
             header: self.header,
@@ -434,9 +515,7 @@ pub fn read_tracks<R: Read>(r: &mut R, file: &str) -> Result<ReadTracks, TrajErr
     let mut s = StreamReader::new(r, Kind::Tracks, TRACKS_VERSION).map_err(fe)?;
     let header = match s.next::<TrackRecord>() {
         Ok(Some(TrackRecord::Header(h))) => h,
-        Ok(Some(TrackRecord::Frame(_))) => {
-            return Err(inv("stream starts with a frame, not its header".into()))
-        }
+        Ok(Some(_)) => return Err(inv("stream starts with a frame, not its header".into())),
         Ok(None) => return Err(inv("stream has no header record".into())),
         Err(p) => return Err(fe(p)),
     };
@@ -451,22 +530,28 @@ pub fn read_tracks<R: Read>(r: &mut R, file: &str) -> Result<ReadTracks, TrajErr
     loop {
         match s.next::<TrackRecord>() {
             Ok(Some(TrackRecord::Frame(f))) => b.push(&f).map_err(inv)?,
+            Ok(Some(TrackRecord::Pass { first_id })) => b.begin_pass(first_id).map_err(inv)?,
             Ok(Some(TrackRecord::Header(_))) => {
                 return Err(inv("a second header record inside the stream".into()))
             }
             Ok(None) => {
                 return Ok(ReadTracks {
-                    tracks: b.build(),
+                    tracks: b.finish().map_err(inv)?,
                     truncated: false,
                     truncation: None,
                 })
             }
             Err(Problem::Truncated(m)) => {
+                let m = if b.pass.is_some() {
+                    format!("{m}; the unfinished supplementary pass is dropped")
+                } else {
+                    m
+                };
                 return Ok(ReadTracks {
                     tracks: b.build(),
                     truncated: true,
                     truncation: Some(m),
-                })
+                });
             }
             Err(p) => return Err(fe(p)),
         }
@@ -524,6 +609,101 @@ pub fn export_json<W: Write>(set: &TrackSet, mut w: W) -> std::io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Three frames of features 0 and 1, then a supplementary pass with feature 2 over `pass`
+    /// frames; the stream closed when `close`.
+    fn two_passes(pass: u32, close: bool) -> Vec<u8> {
+        let mut bytes = Vec::new();
+        let mut w = TrackStreamWriter::new(&mut bytes, &TrackHeader::new(100, 80, "t")).unwrap();
+        for k in 0..3u32 {
+            let x = k as f32;
+            w.frame(&FrameRecord {
+                frame: k,
+                points: vec![
+                    TrackPoint::tracked(0, x, 1.0),
+                    TrackPoint::tracked(1, x, 9.0),
+                ],
+            })
+            .unwrap();
+        }
+        w.begin_pass(2).unwrap();
+        for k in 0..pass {
+            w.frame(&FrameRecord {
+                frame: k,
+                points: vec![TrackPoint::tracked(2, 50.0 + k as f32, 5.0)],
+            })
+            .unwrap();
+        }
+        if close {
+            w.finish().unwrap();
+        }
+        // Unclosed: what a killed writer leaves, everything written so far and no end marker.
+        bytes
+    }
+
+    #[test]
+    fn a_supplementary_pass_adds_tracks_over_the_same_frames() {
+        let bytes = two_passes(3, true);
+        let read = read_tracks(&mut &bytes[..], "t").unwrap();
+        assert!(!read.truncated);
+        let set = read.tracks;
+        assert_eq!(set.frames, 3);
+        assert_eq!(set.tracks.len(), 3);
+        assert_eq!(
+            set.tracks[2].positions,
+            vec![[50.0, 5.0], [51.0, 5.0], [52.0, 5.0]]
+        );
+        assert_eq!(set.tracked_through(0, 2).len(), 3);
+    }
+
+    #[test]
+    fn a_stream_cut_in_its_supplementary_pass_keeps_the_first() {
+        let bytes = two_passes(2, false);
+        let read = read_tracks(&mut &bytes[..], "t").unwrap();
+        assert!(read.truncated);
+        assert!(read
+            .truncation
+            .unwrap()
+            .contains("supplementary pass is dropped"));
+        assert_eq!(read.tracks.frames, 3);
+        assert_eq!(read.tracks.tracks.len(), 2);
+    }
+
+    #[test]
+    fn a_short_supplementary_pass_is_refused() {
+        let mut w = TrackStreamWriter::new(Vec::new(), &TrackHeader::new(100, 80, "t")).unwrap();
+        w.frame(&FrameRecord {
+            frame: 0,
+            points: vec![TrackPoint::tracked(0, 1.0, 1.0)],
+        })
+        .unwrap();
+        w.frame(&FrameRecord {
+            frame: 1,
+            points: vec![TrackPoint::tracked(0, 1.0, 1.0)],
+        })
+        .unwrap();
+        w.begin_pass(1).unwrap();
+        w.frame(&FrameRecord {
+            frame: 0,
+            points: vec![TrackPoint::tracked(1, 3.0, 1.0)],
+        })
+        .unwrap();
+        assert!(w.finish().is_err());
+        // A reader meets the same stream closed by hand.
+        let mut b = TrackSetBuilder::new(TrackHeader::new(100, 80, "t"));
+        b.push(&FrameRecord {
+            frame: 0,
+            points: vec![TrackPoint::tracked(0, 1.0, 1.0)],
+        })
+        .unwrap();
+        b.begin_pass(0).unwrap();
+        b.push(&FrameRecord {
+            frame: 0,
+            points: vec![TrackPoint::tracked(0, 3.0, 1.0)],
+        })
+        .unwrap();
+        assert!(b.finish().unwrap_err().contains("not a new feature"));
+    }
 
     fn sample() -> TrackSet {
         let mut b = TrackSetBuilder::new(TrackHeader::new(100, 80, "t"));
