@@ -7,6 +7,7 @@
 
 pub mod cli;
 pub mod eval;
+pub mod hopkins;
 pub mod pipeline;
 pub mod render;
 pub mod score;
