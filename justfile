@@ -24,6 +24,14 @@ eval-task:
 docs:
     cargo doc --workspace --no-deps
 
+# Regenerate docs/cli.md from the binaries' --help (a test checks it is current).
+cli-doc:
+    UPDATE_CLI_DOC=1 cargo test -p articulate --test cli_doc
+
+# Run the tutorial's commands (docs/tutorial.md) as a new user would.
+tutorial:
+    cargo test -p articulate --test tutorial
+
 # Lints.
 lint:
     cargo fmt --all --check

@@ -189,3 +189,120 @@ pub fn print_stats(program: &str, stats: &serde_json::Value) {
         serde_json::json!({ "program": program, "stats": stats })
     );
 }
+
+/// `-v`/`-q`, shared by every binary (flatten it into the arguments).
+#[derive(Clone, Copy, Debug, Default, clap::Args)]
+pub struct Verbosity {
+    /// More log output on stderr (-v info, -vv debug, -vvv trace); `RUST_LOG` overrides it.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+    /// Only errors on stderr: no progress bar, no summary, no log below error.
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    pub quiet: bool,
+}
+
+impl Verbosity {
+    /// The log filter these flags ask for (`RUST_LOG` syntax).
+    pub fn filter(&self) -> &'static str {
+        match (self.quiet, self.verbose) {
+            (true, _) => "error",
+            (false, 0) => "warn",
+            (false, 1) => "info",
+            (false, 2) => "debug",
+            _ => "trace",
+        }
+    }
+
+    /// Start logging to stderr: `RUST_LOG` if set (e.g. `RUST_LOG=articulate=debug`), else the
+    /// level of `-v`/`-q`. Call once, first thing in `main`.
+    pub fn init_logging(&self) {
+        use tracing_subscriber::EnvFilter;
+        let filter = match std::env::var("RUST_LOG") {
+            Ok(v) if !v.trim().is_empty() => {
+                EnvFilter::try_new(&v).unwrap_or_else(|_| EnvFilter::new(self.filter()))
+            }
+            _ => EnvFilter::new(self.filter()),
+        };
+        let _ = tracing_subscriber::fmt()
+            .with_env_filter(filter)
+            .with_writer(io::stderr)
+            .with_ansi(false)
+            .without_time()
+            .try_init();
+    }
+
+    /// Whether a progress bar may be drawn: stderr is a terminal and `-q` is not given.
+    pub fn progress_allowed(&self) -> bool {
+        !self.quiet && io::stderr().is_terminal()
+    }
+
+    /// A progress bar of `len` steps (0: unknown length, a spinner) with `message`, on stderr;
+    /// hidden (drawing nothing) when stderr is not a terminal or with `-q`.
+    pub fn progress(&self, len: u64, message: &str) -> indicatif::ProgressBar {
+        if !self.progress_allowed() {
+            return indicatif::ProgressBar::hidden();
+        }
+        let pb = if len == 0 {
+            indicatif::ProgressBar::new_spinner().with_style(
+                indicatif::ProgressStyle::with_template("{msg} {spinner} {pos} {elapsed}")
+                    .expect("template"),
+            )
+        } else {
+            indicatif::ProgressBar::new(len).with_style(
+                indicatif::ProgressStyle::with_template(
+                    "{msg} [{bar:30}] {pos}/{len} {elapsed} (eta {eta})",
+                )
+                .expect("template")
+                .progress_chars("=> "),
+            )
+        };
+        pb.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        pb.with_message(message.to_string())
+    }
+}
+
+/// A progress bar over tracking: one step per frame, restarted for the tracker's focus pass (the
+/// frames read again). Feed it every frame's [`articulate_track::FrameStats`]; it clears itself
+/// when dropped.
+pub struct TrackProgress {
+    bar: indicatif::ProgressBar,
+    seen: u64,
+    pass: u32,
+}
+
+impl TrackProgress {
+    /// A bar over `frames` frames (`None`: a stream of unknown length, a spinner).
+    pub fn new(verbosity: &Verbosity, frames: Option<usize>) -> Self {
+        TrackProgress {
+            bar: verbosity.progress(frames.map_or(0, |n| n as u64), "tracking"),
+            seen: 0,
+            pass: 1,
+        }
+    }
+
+    /// One tracked frame.
+    pub fn frame(&mut self, s: &articulate_track::FrameStats) {
+        if s.frame == 0 && self.seen > 0 {
+            self.pass += 1;
+            tracing::debug!(frames = self.seen, "tracking: first pass done, focus pass");
+            self.bar.set_message("tracking (focus pass)");
+            self.bar.set_position(0);
+        }
+        self.seen += 1;
+        tracing::trace!(
+            frame = s.frame,
+            pass = self.pass,
+            alive = s.alive,
+            ended = s.ended,
+            detected = s.detected,
+            "tracked frame"
+        );
+        self.bar.set_position(u64::from(s.frame) + 1);
+    }
+}
+
+impl Drop for TrackProgress {
+    fn drop(&mut self) {
+        self.bar.finish_and_clear();
+    }
+}

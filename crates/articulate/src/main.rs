@@ -10,7 +10,7 @@ use articulate::pipeline::{self, PipelineParams};
 use articulate::{eval, render, task};
 use articulate_sim::{Scene, SceneSpec, PAPER_OBJECTS};
 use articulate_track::{FolderSource, GrayImage};
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 
 /// Learn the kinematic model of an articulated object (scissors, pliers, a drawer...) from a video
 /// of a robot pushing it, after Katz & Brock, ICRA 2008.
@@ -19,17 +19,23 @@ use clap::{Parser, Subcommand};
 struct Args {
     #[command(subcommand)]
     command: Command,
+    #[command(flatten)]
+    verbosity: cli::Verbosity,
 }
 
 const EXAMPLES: &str = "Examples:
   articulate demo                                  # simulate scissors, learn, open them to 90°
   articulate run --frames frames/ --out model.json --urdf model.urdf
   articulate sim --object pliers --seed 3 --out pliers/
-  articulate eval --seeds 30";
+  articulate eval --seeds 30
+  source <(articulate completions bash)            # tab completion in this shell";
 
 #[derive(Subcommand)]
 enum Command {
     /// Simulate a robot pushing scissors, learn their model, and open the blades to 90°.
+    #[command(
+        after_help = "Examples:\n  articulate demo\n  articulate demo --object pliers --seed 3 --angle 60 --out out/pliers"
+    )]
     Demo {
         /// Output folder.
         #[arg(long, default_value = "out/demo")]
@@ -45,6 +51,9 @@ enum Command {
         angle: f64,
     },
     /// Run the whole pipeline on a frames folder and write the model.
+    #[command(
+        after_help = "Examples:\n  articulate run --frames frames/ --out model.json --urdf model.urdf\n  articulate run --frames frames/ --out model.json --keep stages/ --overlay overlay.png --stats"
+    )]
     Run {
         /// Frames folder (PNG/JPEG in natural name order).
         #[arg(long)]
@@ -69,6 +78,9 @@ enum Command {
         stats: bool,
     },
     /// Simulate one of the paper's objects being pushed; write frames and ground truth.
+    #[command(
+        after_help = "Examples:\n  articulate sim --object scissors --seed 0 --out scissors/\n  articulate sim --object stapler --frames 30 --clean --out stapler/"
+    )]
     Sim {
         /// Object name.
         #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(PAPER_OBJECTS))]
@@ -87,6 +99,9 @@ enum Command {
         clean: bool,
     },
     /// Run simulator trials and score them against ground truth.
+    #[command(
+        after_help = "Examples:\n  articulate eval --seeds 30\n  articulate eval --objects scissors,pliers --seeds 5 --task --json trials.json"
+    )]
     Eval {
         /// Objects (comma separated).
         #[arg(long, value_delimiter = ',', default_values_t = PAPER_OBJECTS.iter().map(|s| s.to_string()).collect::<Vec<_>>())]
@@ -108,6 +123,7 @@ enum Command {
         json: Option<PathBuf>,
     },
     /// Plan the push that brings a revolute joint of a learned scene to a target angle.
+    #[command(after_help = "Example:\n  articulate plan --joints stages/joints.bin --angle 90")]
     Plan {
         /// Joints file (from articulate-joints or `articulate run --keep`).
         #[arg(long)]
@@ -117,6 +133,9 @@ enum Command {
         angle: f64,
     },
     /// Draw a learned scene on a frame: bodies, joints (Figs. 6–7 of the paper).
+    #[command(
+        after_help = "Examples:\n  articulate render --frames frames/ --joints stages/joints.bin -o overlay.png\n  articulate render --frames frames/ --joints stages/joints.bin --frame 0 --trails -o trails.png"
+    )]
     Render {
         /// Frames folder the scene was learned from.
         #[arg(long)]
@@ -134,7 +153,20 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Print a shell completion script for `articulate` on stdout.
+    #[command(after_help = COMPLETIONS_EXAMPLES)]
+    Completions {
+        /// The shell.
+        #[arg(value_enum)]
+        shell: clap_complete::Shell,
+    },
 }
+
+const COMPLETIONS_EXAMPLES: &str = "Examples:
+  source <(articulate completions bash)                                  # this bash session
+  articulate completions bash > ~/.local/share/bash-completion/completions/articulate
+  articulate completions zsh > ~/.zfunc/_articulate                       # with fpath+=~/.zfunc
+  articulate completions fish > ~/.config/fish/completions/articulate.fish";
 
 fn write_png(path: &Path, img: &image::RgbImage) -> Result<(), CliError> {
     let bytes = articulate_sim::encode_png(img, path).map_err(CliError::input)?;
@@ -203,7 +235,13 @@ fn summary_lines(out: &pipeline::PipelineOutput) -> String {
     s
 }
 
-fn demo(out_dir: &Path, object: &str, seed: u64, angle: f64) -> Result<(), CliError> {
+fn demo(
+    out_dir: &Path,
+    object: &str,
+    seed: u64,
+    angle: f64,
+    verbosity: &cli::Verbosity,
+) -> Result<(), CliError> {
     let start = Instant::now();
     let spec = SceneSpec::paper(object).ok_or_else(|| {
         CliError::Usage(format!(
@@ -228,14 +266,17 @@ fn demo(out_dir: &Path, object: &str, seed: u64, angle: f64) -> Result<(), CliEr
     );
     let params = PipelineParams::default();
     let open = || Ok(recording.frames.iter().map(|f| Ok(GrayImage::from_rgb8(f))));
-    let out = pipeline::run(
+    let mut progress = cli::TrackProgress::new(verbosity, Some(recording.frames.len()));
+    let out = pipeline::run_observed(
         open,
         &frames_dir.display().to_string(),
         spec.width,
         spec.height,
         &params,
         Some(&out_dir.join("intermediate")),
+        Some(&mut |s| progress.frame(s)),
     )?;
+    drop(progress);
     print!("{}", summary_lines(&out));
     write_model_files(
         &out.model,
@@ -300,13 +341,14 @@ fn demo(out_dir: &Path, object: &str, seed: u64, angle: f64) -> Result<(), CliEr
 }
 
 fn run(args: Args) -> Result<(), CliError> {
+    let verbosity = args.verbosity;
     match args.command {
         Command::Demo {
             out,
             object,
             seed,
             angle,
-        } => demo(&out, &object, seed, angle),
+        } => demo(&out, &object, seed, angle, &verbosity),
         Command::Run {
             frames,
             out,
@@ -316,17 +358,20 @@ fn run(args: Args) -> Result<(), CliError> {
             overlay,
             stats,
         } => {
-            let (w, h) = FolderSource::open(&frames)
-                .and_then(|s| s.dimensions())
-                .map_err(CliError::input)?;
-            let result = pipeline::run(
+            let source = FolderSource::open(&frames).map_err(CliError::input)?;
+            let (w, h) = source.dimensions().map_err(CliError::input)?;
+            tracing::info!(frames = %frames.display(), count = source.len(), width = w, height = h, "run");
+            let mut progress = cli::TrackProgress::new(&verbosity, Some(source.len()));
+            let result = pipeline::run_observed(
                 || FolderSource::open(&frames),
                 &frames.display().to_string(),
                 w,
                 h,
                 &PipelineParams::default(),
                 keep.as_deref(),
+                Some(&mut |s| progress.frame(s)),
             )?;
+            drop(progress);
             write_model_files(&result.model, &out, urdf.as_deref(), dot.as_deref())?;
             if let Some(p) = overlay {
                 let src = FolderSource::open(&frames).map_err(CliError::input)?;
@@ -348,7 +393,7 @@ fn run(args: Args) -> Result<(), CliError> {
                     &serde_json::json!({"times": result.times, "track": result.track_summary}),
                 );
             }
-            if out != Path::new("-") {
+            if out != Path::new("-") && !verbosity.quiet {
                 eprint!("{}", summary_lines(&result));
             }
             Ok(())
@@ -396,19 +441,25 @@ fn run(args: Args) -> Result<(), CliError> {
             let start = Instant::now();
             let done = std::sync::atomic::AtomicUsize::new(0);
             let total = objects.len() as u64 * seeds;
+            let bar = verbosity.progress(total, "trials");
             let progress = |t: &eval::Trial| {
                 let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                bar.inc(1);
                 let ok = t.score.as_ref().is_some_and(|s| s.structure_correct);
-                if !ok {
+                tracing::info!(object = %t.object, seed = t.seed, ok, seconds = t.pipeline_s, "trial");
+                if !ok && !verbosity.quiet {
                     let why = t.error.clone().unwrap_or_else(|| {
                         t.score
                             .as_ref()
                             .map(|s| s.problems.join("; "))
                             .unwrap_or_default()
                     });
-                    eprintln!("[{n}/{total}] {} seed {}: WRONG: {why}", t.object, t.seed);
-                } else if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-                    eprint!("\r[{n}/{total}]");
+                    let line = format!("[{n}/{total}] {} seed {}: WRONG: {why}", t.object, t.seed);
+                    if bar.is_hidden() {
+                        eprintln!("{line}");
+                    } else {
+                        bar.println(line);
+                    }
                 }
             };
             let target = task.then_some(angle.to_radians());
@@ -418,7 +469,9 @@ fn run(args: Args) -> Result<(), CliError> {
                 &PipelineParams::default(),
                 target,
                 &progress,
-            )?;
+            );
+            bar.finish_and_clear();
+            let trials = trials?;
             let mut text = format!("\n{}", eval::structure_table(&trials));
             if task {
                 text += &format!("\n{}", eval::task_table(&trials, 2.0));
@@ -491,9 +544,20 @@ fn run(args: Args) -> Result<(), CliError> {
                 &render::draw(&img, &render::overlay_from_joints(&js, k, trails)),
             )
         }
+        Command::Completions { shell } => {
+            let mut script = Vec::new();
+            clap_complete::generate(shell, &mut Args::command(), "articulate", &mut script);
+            let mut stdout = std::io::stdout().lock();
+            stdout
+                .write_all(&script)
+                .and_then(|()| stdout.flush())
+                .map_err(|e| CliError::io("<stdout>", e))
+        }
     }
 }
 
 fn main() -> ExitCode {
-    cli::finish("articulate", run(Args::parse()))
+    let args = Args::parse();
+    args.verbosity.init_logging();
+    cli::finish("articulate", run(args))
 }

@@ -12,7 +12,9 @@ use articulate_format::Payload;
 use articulate_graph::{DistanceGraph, GraphParams};
 use articulate_joints::{JointParams, JointSet};
 use articulate_model::{Model, ModelParams};
-use articulate_track::{FocusSummary, GrayImage, TrackError, TrackSummary, TrackerParams};
+use articulate_track::{
+    FocusSummary, FrameStats, GrayImage, TrackError, TrackSummary, TrackerParams,
+};
 use articulate_traj::{TrackSet, TrackStreamWriter};
 
 use crate::cli::CliError;
@@ -91,13 +93,14 @@ fn keep_file(keep: Option<&Path>, name: &str, bytes: &[u8]) -> Result<(), CliErr
 
 /// Track frames from the source `open` gives (named `source_name`) into an in-memory tracks
 /// stream, with the focus pass when `params.focus` enables it (then `open` is called twice, see
-/// [`articulate_track::track_frames_focused`]).
+/// [`articulate_track::track_frames_focused`]); `on_frame` sees every tracked frame (progress).
 pub fn track<F, I>(
     open: F,
     source_name: &str,
     width: u32,
     height: u32,
     params: &TrackerParams,
+    on_frame: Option<&mut dyn FnMut(&FrameStats)>,
 ) -> Result<(Vec<u8>, TrackSummary, FocusSummary), CliError>
 where
     F: FnMut() -> Result<I, TrackError>,
@@ -106,7 +109,7 @@ where
     let header = articulate_track::tracks_header(width, height, source_name, params);
     let mut w = TrackStreamWriter::new(Vec::new(), &header)
         .map_err(|p| CliError::Input(format!("tracks: {p}")))?;
-    let (summary, focus) = articulate_track::track_frames_focused(open, params, &mut w, None)
+    let (summary, focus) = articulate_track::track_frames_focused(open, params, &mut w, on_frame)
         .map_err(CliError::input)?;
     let bytes = w
         .finish()
@@ -160,18 +163,38 @@ where
     F: FnMut() -> Result<I, TrackError>,
     I: IntoIterator<Item = Result<GrayImage, TrackError>>,
 {
+    run_observed(open, source_name, width, height, params, keep, None)
+}
+
+/// [`run`], with `on_frame` called for every tracked frame (both tracking passes), e.g. to
+/// drive a progress bar.
+pub fn run_observed<F, I>(
+    open: F,
+    source_name: &str,
+    width: u32,
+    height: u32,
+    params: &PipelineParams,
+    keep: Option<&Path>,
+    on_frame: Option<&mut dyn FnMut(&FrameStats)>,
+) -> Result<PipelineOutput, CliError>
+where
+    F: FnMut() -> Result<I, TrackError>,
+    I: IntoIterator<Item = Result<GrayImage, TrackError>>,
+{
     if let Some(dir) = keep {
         std::fs::create_dir_all(dir).map_err(|e| CliError::io(&dir.display().to_string(), e))?;
     }
     let mut times = StageTimes::default();
     let t = Instant::now();
-    let (tb, track_summary, focus) = track(open, source_name, width, height, &params.track)?;
+    let (tb, track_summary, focus) =
+        track(open, source_name, width, height, &params.track, on_frame)?;
     times.track_s = t.elapsed().as_secs_f64();
     keep_file(keep, "tracks.bin", &tb)?;
     let (tracks, joints) = analyse(&tb, params, keep, &mut times)?;
     let t = Instant::now();
     let model = articulate_model::build_model(&joints, &params.model);
     times.model_s = t.elapsed().as_secs_f64();
+    tracing::debug!(source = source_name, times = ?times, "pipeline done");
     Ok(PipelineOutput {
         tracks,
         track_summary,

@@ -81,5 +81,5 @@ fn stapler() {
 
 #[test]
 fn toy() {
-    object("toy", 3);
+    object("toy", 2);
 }

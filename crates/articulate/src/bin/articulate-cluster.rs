@@ -33,6 +33,8 @@ struct Args {
     /// Print timings as JSON on stderr.
     #[arg(long)]
     stats: bool,
+    #[command(flatten)]
+    verbosity: cli::Verbosity,
 }
 
 const EXAMPLES: &str = "Examples:
@@ -71,6 +73,12 @@ fn run(args: Args) -> Result<(), CliError> {
     let bodies = articulate_cluster::cluster_graph(graph, &params)
         .map_err(|e| CliError::Input(format!("{}: {e}", cli::input_name(&args.input))))?;
     let cluster_s = t.elapsed().as_secs_f64();
+    tracing::info!(
+        bodies = ?bodies.bodies.iter().map(|b| b.vertices.len()).collect::<Vec<_>>(),
+        noise = bodies.noise.len(),
+        seconds = cluster_s,
+        "clustered"
+    );
     cli::write_payload(&Output::from_arg(args.output.as_deref()), &bodies)?;
     if args.stats {
         cli::print_stats(
@@ -85,5 +93,7 @@ fn run(args: Args) -> Result<(), CliError> {
 }
 
 fn main() -> ExitCode {
-    cli::finish("articulate-cluster", run(Args::parse()))
+    let args = Args::parse();
+    args.verbosity.init_logging();
+    cli::finish("articulate-cluster", run(args))
 }

@@ -30,6 +30,8 @@ struct Args {
     /// Print timings and figures as JSON on stderr.
     #[arg(long)]
     stats: bool,
+    #[command(flatten)]
+    verbosity: cli::Verbosity,
 }
 
 fn run(args: Args) -> Result<(), CliError> {
@@ -52,6 +54,13 @@ fn run(args: Args) -> Result<(), CliError> {
     let graph = articulate_graph::build_graph(&read.tracks, &params)
         .map_err(|e| CliError::Input(format!("{}: {e}", cli::input_name(&args.input))))?;
     let build_s = t.elapsed().as_secs_f64();
+    tracing::info!(
+        vertices = graph.features.len(),
+        edges = graph.edges.len(),
+        tolerance = ?graph.tolerance,
+        seconds = build_s,
+        "distance graph built"
+    );
     cli::write_payload(&Output::from_arg(args.output.as_deref()), &graph)?;
     if args.stats {
         cli::print_stats(
@@ -66,5 +75,7 @@ fn run(args: Args) -> Result<(), CliError> {
 }
 
 fn main() -> ExitCode {
-    cli::finish("articulate-graph", run(Args::parse()))
+    let args = Args::parse();
+    args.verbosity.init_logging();
+    cli::finish("articulate-graph", run(args))
 }

@@ -30,6 +30,8 @@ struct Args {
     /// Print timings as JSON on stderr.
     #[arg(long)]
     stats: bool,
+    #[command(flatten)]
+    verbosity: cli::Verbosity,
 }
 
 fn run(args: Args) -> Result<(), CliError> {
@@ -38,6 +40,12 @@ fn run(args: Args) -> Result<(), CliError> {
     let joints = articulate_joints::find_joints(bodies, &JointParams::default())
         .map_err(|e| CliError::Input(format!("{}: {e}", cli::input_name(&args.input))))?;
     let joints_s = t.elapsed().as_secs_f64();
+    tracing::info!(
+        joints = joints.joints.len(),
+        pairs = joints.pairs.len(),
+        seconds = joints_s,
+        "joints classified"
+    );
     cli::write_payload(&Output::from_arg(args.output.as_deref()), &joints)?;
     if args.stats {
         cli::print_stats(
@@ -49,5 +57,7 @@ fn run(args: Args) -> Result<(), CliError> {
 }
 
 fn main() -> ExitCode {
-    cli::finish("articulate-joints", run(Args::parse()))
+    let args = Args::parse();
+    args.verbosity.init_logging();
+    cli::finish("articulate-joints", run(args))
 }

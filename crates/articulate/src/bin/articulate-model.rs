@@ -35,11 +35,19 @@ struct Args {
     /// Metres per pixel for the URDF (the camera is uncalibrated; default 1 mm per pixel).
     #[arg(long, default_value_t = 0.001)]
     scale: f64,
+    #[command(flatten)]
+    verbosity: cli::Verbosity,
 }
 
 fn run(args: Args) -> Result<(), CliError> {
     let joints: JointSet = cli::read_checked(&args.input, "joints", JointSet::validate)?;
     let model = articulate_model::build_model(&joints, &ModelParams::default());
+    tracing::info!(
+        bodies = model.bodies.len(),
+        joints = model.joints.len(),
+        objects = model.objects.len(),
+        "model built"
+    );
     // Not an error (the model is the answer), but a pipe's user should not have to read the JSON
     // to learn that nothing could be learned.
     if let Some(why) = &model.insufficient_evidence {
@@ -66,5 +74,7 @@ fn run(args: Args) -> Result<(), CliError> {
 }
 
 fn main() -> ExitCode {
-    cli::finish("articulate-model", run(Args::parse()))
+    let args = Args::parse();
+    args.verbosity.init_logging();
+    cli::finish("articulate-model", run(args))
 }

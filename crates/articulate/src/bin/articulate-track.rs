@@ -39,6 +39,8 @@ struct Args {
     /// Print timings per step as JSON on stderr.
     #[arg(long)]
     stats: bool,
+    #[command(flatten)]
+    verbosity: cli::Verbosity,
 }
 
 const EXAMPLES: &str = "Examples:
@@ -57,6 +59,16 @@ impl Iterator for Source {
         match self {
             Source::Folder(f) => f.next(),
             Source::Y4m(y) => y.read_frame().transpose(),
+        }
+    }
+}
+
+impl Source {
+    /// Number of frames, when known before reading them (a folder).
+    fn len(&self) -> Option<usize> {
+        match self {
+            Source::Folder(f) => Some(f.len()),
+            Source::Y4m(_) => None,
         }
     }
 }
@@ -103,8 +115,11 @@ fn track_into<W: Write>(
     params: &TrackerParams,
     header: &articulate_traj::TrackHeader,
     out_name: &str,
+    verbosity: &cli::Verbosity,
 ) -> Result<(W, TrackSummary, FocusSummary), CliError> {
     let problem = |p| cli::write_problem(out_name, p);
+    let mut progress = cli::TrackProgress::new(verbosity, source.len());
+    let mut on_frame = |s: &articulate_track::FrameStats| progress.frame(s);
     let mut stream = TrackStreamWriter::new(w, header).map_err(problem)?;
     let mut first = Some(source);
     let open = || match first.take() {
@@ -113,11 +128,12 @@ fn track_into<W: Write>(
             .map(|(s, _, _)| s)
             .map_err(|e| TrackError::Image(e.to_string())),
     };
-    let (summary, focus) = articulate_track::track_frames_focused(open, params, &mut stream, None)
-        .map_err(|e| match e {
-            TrackError::Write(p) => cli::write_problem(out_name, p),
-            other => CliError::input(other),
-        })?;
+    let (summary, focus) =
+        articulate_track::track_frames_focused(open, params, &mut stream, Some(&mut on_frame))
+            .map_err(|e| match e {
+                TrackError::Write(p) => cli::write_problem(out_name, p),
+                other => CliError::input(other),
+            })?;
     Ok((stream.finish().map_err(problem)?, summary, focus))
 }
 
@@ -133,6 +149,14 @@ fn run(args: Args) -> Result<(), CliError> {
         .validate()
         .map_err(|e| CliError::Usage(e.to_string()))?;
     let (source, w, h) = open_source(&args.frames)?;
+    tracing::info!(
+        source = %args.frames,
+        width = w,
+        height = h,
+        frames = ?source.len(),
+        focus = params.focus.enabled,
+        "tracking"
+    );
     let header = articulate_track::tracks_header(w, h, &args.frames, &params);
     let out_name = args
         .output
@@ -141,7 +165,15 @@ fn run(args: Args) -> Result<(), CliError> {
     let (summary, focus) = match args.output.as_deref().filter(|p| *p != Path::new("-")) {
         Some(path) => {
             let file = AtomicFile::create(path).map_err(|e| CliError::io(&out_name, e))?;
-            let (file, s, f) = track_into(file, source, &args.frames, &params, &header, &out_name)?;
+            let (file, s, f) = track_into(
+                file,
+                source,
+                &args.frames,
+                &params,
+                &header,
+                &out_name,
+                &args.verbosity,
+            )?;
             file.commit().map_err(|e| CliError::io(&out_name, e))?;
             (s, f)
         }
@@ -157,11 +189,19 @@ fn run(args: Args) -> Result<(), CliError> {
                 &params,
                 &header,
                 &out_name,
+                &args.verbosity,
             )?;
             w.flush().map_err(|e| CliError::io(&out_name, e))?;
             (s, f)
         }
     };
+    tracing::info!(
+        frames = summary.frames,
+        detected = summary.features_detected,
+        kept_to_end = summary.kept_to_end,
+        focus_added = focus.added,
+        "tracked"
+    );
     if args.stats {
         cli::print_stats(
             "articulate-track",
@@ -172,5 +212,7 @@ fn run(args: Args) -> Result<(), CliError> {
 }
 
 fn main() -> ExitCode {
-    cli::finish("articulate-track", run(Args::parse()))
+    let args = Args::parse();
+    args.verbosity.init_logging();
+    cli::finish("articulate-track", run(args))
 }

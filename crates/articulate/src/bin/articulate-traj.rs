@@ -13,6 +13,8 @@ use clap::{Parser, Subcommand, ValueEnum};
 struct Args {
     #[command(subcommand)]
     command: Command,
+    #[command(flatten)]
+    verbosity: cli::Verbosity,
 }
 
 const EXAMPLES: &str = "Examples:
@@ -23,6 +25,9 @@ const EXAMPLES: &str = "Examples:
 #[derive(Subcommand)]
 enum Command {
     /// Summarise a tracks file (frames, features, how tracks ended); `--json` for scripts.
+    #[command(
+        after_help = "Examples:\n  articulate-traj info scissors.tracks\n  articulate-track frames/ | articulate-traj info --json"
+    )]
     Info {
         /// Tracks file, or `-` for stdin.
         #[arg(default_value = "-")]
@@ -32,6 +37,9 @@ enum Command {
         json: bool,
     },
     /// Export tracks as CSV (`id,frame,x,y,status`) or JSON.
+    #[command(
+        after_help = "Examples:\n  articulate-traj export scissors.tracks -o tracks.csv\n  articulate-traj export scissors.tracks --format json -o tracks.json"
+    )]
     Export {
         /// Tracks file, or `-` for stdin.
         #[arg(default_value = "-")]
@@ -45,6 +53,9 @@ enum Command {
     },
     /// Rewrite a cut-off tracks stream (a killed tracker's partial file) as a complete file holding
     /// every complete frame.
+    #[command(
+        after_help = "Example:\n  articulate-traj recover .scissors.tracks.partial-1234 -o scissors.tracks"
+    )]
     Recover {
         /// The cut-off tracks file.
         input: String,
@@ -152,5 +163,6 @@ fn run(args: Args) -> Result<(), CliError> {
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    args.verbosity.init_logging();
     cli::finish("articulate-traj", run(args))
 }
