@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use crate::geom::{
     add, cross, dot, exit_distance, lerp_point, norm, normalize, scale, sub, Point, Pose2,
 };
-use crate::object::{JointKind, ObjectSpec};
+use crate::object::{JointKind, JointSpec, ObjectSpec};
 use crate::render::{render_frame, stream, Assets, FrameGeometry};
 use crate::rng::Rng;
 use crate::spec::SceneSpec;
@@ -315,11 +315,9 @@ fn plan_exploration(spec: &SceneSpec, seed: u64) -> ExplorationPlan {
             mp.max_speed_px_per_frame * push_frames * (window[1] - window[0])
                 / (reach.max(1.0) * EASE_PEAK)
         };
-        let mut q0 = vec![0.0; n];
-        let mut dq = vec![0.0; n];
-        let mut windows = vec![[0.0, 1.0]; n];
-        for (j, joint) in object.joints.iter().enumerate() {
-            windows[j] = sample_window(&mut rng);
+        // A joint's amplitude over a push window: from its range, capped by the speed of the
+        // child's farthest point (revolute) or the slide itself (prismatic).
+        let sample_amplitude = |rng: &mut Rng, joint: &JointSpec, window: [f64; 2]| {
             let (range, reach) = match joint.kind {
                 JointKind::Revolute => {
                     let reach = object.links[joint.child]
@@ -330,8 +328,15 @@ fn plan_exploration(spec: &SceneSpec, seed: u64) -> ExplorationPlan {
                 }
                 JointKind::Prismatic => (mp.prismatic_px, 1.0),
             };
-            let hi = range[1].min(speed_cap(reach, windows[j]).max(range[0]));
-            let mut amplitude = rng.range(range[0], hi.max(range[0]));
+            let hi = range[1].min(speed_cap(reach, window).max(range[0]));
+            rng.range(range[0], hi.max(range[0]))
+        };
+        let mut q0 = vec![0.0; n];
+        let mut dq = vec![0.0; n];
+        let mut windows = vec![[0.0, 1.0]; n];
+        for (j, joint) in object.joints.iter().enumerate() {
+            windows[j] = sample_window(&mut rng);
+            let mut amplitude = sample_amplitude(&mut rng, joint, windows[j]);
             let span = joint.limits[1] - joint.limits[0];
             amplitude = amplitude.min(span * 0.95).max(0.0);
             let sign = rng.sign();
@@ -374,25 +379,14 @@ fn plan_exploration(spec: &SceneSpec, seed: u64) -> ExplorationPlan {
         let jitter = rng.range(-mp.arm_angle_jitter_rad, mp.arm_angle_jitter_rad);
         // Later pushes (none by default, so one-push scenes keep their random draws): new
         // windows, amplitudes and directions, from where the previous push left each joint.
-        let mut later: Vec<(Vec<f64>, Vec<[f64; 2]>, [f64; 2], f64, f64, f64)> = Vec::new();
+        let mut later: Vec<PushPlan> = Vec::new();
         let mut q_end: Vec<f64> = q0.iter().zip(&dq).map(|(q, d)| q + d).collect();
         for _ in 1..pushes {
             let mut dq_k = vec![0.0; n];
             let mut windows_k = vec![[0.0, 1.0]; n];
             for (j, joint) in object.joints.iter().enumerate() {
                 windows_k[j] = sample_window(&mut rng);
-                let (range, reach) = match joint.kind {
-                    JointKind::Revolute => {
-                        let reach = object.links[joint.child]
-                            .vertices()
-                            .map(norm)
-                            .fold(1.0, f64::max);
-                        (mp.revolute_rad, reach)
-                    }
-                    JointKind::Prismatic => (mp.prismatic_px, 1.0),
-                };
-                let hi = range[1].min(speed_cap(reach, windows_k[j]).max(range[0]));
-                let amplitude = rng.range(range[0], hi.max(range[0]));
+                let amplitude = sample_amplitude(&mut rng, joint, windows_k[j]);
                 let mut sign = rng.sign();
                 let up = (joint.limits[1] - q_end[j]).max(0.0);
                 let down = (q_end[j] - joint.limits[0]).max(0.0);
@@ -417,7 +411,13 @@ fn plan_exploration(spec: &SceneSpec, seed: u64) -> ExplorationPlan {
             }
             turn_k *= rng.sign();
             let angle = rng.range(0.0, std::f64::consts::TAU);
-            later.push((dq_k, windows_k, window, shift, turn_k, angle));
+            later.push(PushPlan {
+                base_shift: [shift * angle.cos(), shift * angle.sin()],
+                base_turn: turn_k,
+                base_window: window,
+                dq: dq_k,
+                windows: windows_k,
+            });
         }
 
         // Placement: random pose anywhere the object stays in view (and clear of the objects
@@ -440,15 +440,7 @@ fn plan_exploration(spec: &SceneSpec, seed: u64) -> ExplorationPlan {
                 dq: dq.clone(),
                 windows: windows.clone(),
             }];
-            for (dq_k, windows_k, window, shift, turn_k, angle) in &later {
-                push_plans.push(PushPlan {
-                    base_shift: [shift * angle.cos(), shift * angle.sin()],
-                    base_turn: *turn_k,
-                    base_window: *window,
-                    dq: dq_k.clone(),
-                    windows: windows_k.clone(),
-                });
-            }
+            push_plans.extend(later.iter().cloned());
             let plan = ObjectPlan {
                 base0,
                 q0: q0.clone(),

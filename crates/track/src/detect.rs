@@ -9,26 +9,69 @@
 //! tracker would drop at once is not detected). With a grid, every cell first gets its quota of its
 //! best candidates; the rest of the budget then goes to the best remaining candidates of the image.
 
-use crate::lk::{window_min_eig, Window};
-use crate::pyramid::{scharr, Level};
+//!
+//! Cost: the response is computed one row at a time (Scharr, the three products, their box sums
+//! in a ring of `block_size` rows), so everything but the response image stays in cache; the loops
+//! are plain element-wise code compiled for AVX2 when the processor has it (`avx2_method!`);
+//! the local maxima are found with whole-row maxima, and candidates are sorted as packed 64-bit
+//! keys.
 
-#[derive(Clone, Copy, Debug)]
-struct Cand {
-    r: f32,
-    x: u32,
-    y: u32,
+use crate::lk::{window_min_eig, Window};
+use crate::pyramid::Level;
+
+/// A candidate as one sort key: the response's bits inverted (best first: responses are positive,
+/// so their bits order like them), then the row, then the column.
+#[inline]
+fn cand_key(r: f32, x: usize, y: usize) -> u64 {
+    ((!r.to_bits() as u64) << 32) | ((y as u64) << 16) | x as u64
+}
+
+#[inline]
+fn cand_xy(key: u64) -> (u32, u32) {
+    ((key & 0xFFFF) as u32, ((key >> 16) & 0xFFFF) as u32)
 }
 
 /// Buffers of the detector, reused from one detection to the next.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Detector {
-    gx: Vec<f32>,
-    gy: Vec<f32>,
+    /// One row of the three gradient products, `w + block - 1` wide.
     prod: [Vec<f32>; 3],
-    hsum: [Vec<f32>; 3],
+    /// Ring of `block` rows of the products' horizontal box sums (`w` wide), per product.
+    ring: [Vec<f32>; 3],
+    /// The box sums of one output row.
+    acc: [Vec<f32>; 3],
     resp: Vec<f32>,
-    cands: Vec<Cand>,
+    /// Column maxima of three response rows, and the local-maximum flags of a row.
+    colmax: Vec<f32>,
+    flags: Vec<u32>,
+    cands: Vec<u64>,
     state: Vec<u8>,
+    occ: Occupancy,
+}
+
+/// Run `$body` (an `#[inline(always)]` method call on `$self`) compiled for AVX2 and FMA when the
+/// processor has them: LLVM then vectorises its plain element-wise loops with 8 lanes instead of
+/// SSE2's 4. (A closure handed to a `target_feature` function is not reliably inlined into it, so
+/// the wrapper is a method of its own.)
+macro_rules! avx2_method {
+    ($name:ident => $body:ident($($arg:ident: $ty:ty),*)) => {
+        fn $name(&mut self, $($arg: $ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2,fma")]
+                unsafe fn avx2(d: &mut Detector, $($arg: $ty),*) {
+                    d.$body($($arg),*)
+                }
+                if crate::simd::avx2() {
+                    // SAFETY: AVX2 and FMA are present (checked at run time); the body is safe
+                    // code.
+                    unsafe { avx2(self, $($arg),*) };
+                    return;
+                }
+            }
+            self.$body($($arg),*)
+        }
+    };
 }
 
 /// How candidates are shared out.
@@ -62,32 +105,36 @@ pub(crate) fn cell_of(x: f32, y: f32, w: usize, h: usize, cols: usize, rows: usi
     cy * cols + cx
 }
 
-/// Points already taken, bucketed for the minimum-distance test.
+/// Points already taken, bucketed for the minimum-distance test (cells of `min_distance`; each
+/// cell's points are a linked list through `next`, so nothing is allocated per point).
+#[derive(Clone, Debug, Default)]
 struct Occupancy {
     cell: f32,
     gw: usize,
     gh: usize,
     min_d2: f32,
-    buckets: Vec<Vec<[f32; 2]>>,
+    head: Vec<u32>,
+    next: Vec<u32>,
+    pts: Vec<[f32; 2]>,
 }
 
+/// End of a cell's list.
+const NONE: u32 = u32::MAX;
+
 impl Occupancy {
-    fn new(w: usize, h: usize, min_distance: f32) -> Self {
-        let cell = min_distance.max(1.0);
-        let gw = (w as f32 / cell).ceil() as usize + 1;
-        let gh = (h as f32 / cell).ceil() as usize + 1;
-        let min_d2 = if min_distance > 0.0 {
+    fn reset(&mut self, w: usize, h: usize, min_distance: f32) {
+        self.cell = min_distance.max(1.0);
+        self.gw = (w as f32 / self.cell).ceil() as usize + 1;
+        self.gh = (h as f32 / self.cell).ceil() as usize + 1;
+        self.min_d2 = if min_distance > 0.0 {
             min_distance * min_distance
         } else {
             0.0
         };
-        Occupancy {
-            cell,
-            gw,
-            gh,
-            min_d2,
-            buckets: vec![Vec::new(); gw * gh],
-        }
+        self.head.clear();
+        self.head.resize(self.gw * self.gh, NONE);
+        self.next.clear();
+        self.pts.clear();
     }
     fn bucket(&self, p: [f32; 2]) -> (usize, usize) {
         let bx = ((p[0].max(0.0) / self.cell) as usize).min(self.gw - 1);
@@ -101,11 +148,14 @@ impl Occupancy {
         let (bx, by) = self.bucket(p);
         for y in by.saturating_sub(1)..(by + 2).min(self.gh) {
             for x in bx.saturating_sub(1)..(bx + 2).min(self.gw) {
-                for q in &self.buckets[y * self.gw + x] {
+                let mut i = self.head[y * self.gw + x];
+                while i != NONE {
+                    let q = self.pts[i as usize];
                     let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
                     if dx * dx + dy * dy < self.min_d2 {
                         return false;
                     }
+                    i = self.next[i as usize];
                 }
             }
         }
@@ -113,66 +163,108 @@ impl Occupancy {
     }
     fn insert(&mut self, p: [f32; 2]) {
         let (bx, by) = self.bucket(p);
-        self.buckets[by * self.gw + bx].push(p);
+        let c = by * self.gw + bx;
+        self.pts.push(p);
+        self.next.push(self.head[c]);
+        self.head[c] = (self.pts.len() - 1) as u32;
     }
 }
 
 impl Detector {
-    /// Minimum-eigenvalue response of every pixel of `l0` (row-major, `w x h`).
-    fn response(&mut self, l0: &Level, block: usize) {
+    // Minimum-eigenvalue response of every pixel of `l0` (row-major, `w x h`).
+    avx2_method!(response => response_body(l0: &Level, block: usize));
+
+    #[inline(always)]
+    fn response_body(&mut self, l0: &Level, block: usize) {
         let (w, h) = (l0.w, l0.h);
         let rb = block / 2;
-        let (ew, eh) = (w + 2 * rb, h + 2 * rb);
+        let ew = w + 2 * rb;
         for k in 0..3 {
-            self.prod[k].resize(ew * eh, 0.0);
-            self.hsum[k].resize(w * eh, 0.0);
-        }
-        // Gradients and their products over the image extended by rb (inside the pyramid's padding).
-        scharr(
-            l0,
-            -(rb as isize),
-            -(rb as isize),
-            ew,
-            eh,
-            &mut self.gx,
-            &mut self.gy,
-        );
-        for i in 0..ew * eh {
-            let (gx, gy) = (self.gx[i], self.gy[i]);
-            self.prod[0][i] = gx * gx;
-            self.prod[1][i] = gx * gy;
-            self.prod[2][i] = gy * gy;
-        }
-        for k in 0..3 {
-            let (p, hs) = (&self.prod[k], &mut self.hsum[k]);
-            for j in 0..eh {
-                let row = &p[j * ew..(j + 1) * ew];
-                let out = &mut hs[j * w..(j + 1) * w];
-                for (x, o) in out.iter_mut().enumerate() {
-                    *o = row[x..x + block].iter().sum();
-                }
-            }
+            self.prod[k].resize(ew, 0.0);
+            self.ring[k].resize(block * w, 0.0);
+            self.acc[k].resize(w, 0.0);
         }
         self.resp.resize(w * h, 0.0);
-        for y in 0..h {
-            for x in 0..w {
-                let mut s = [0f32; 3];
-                for (k, sk) in s.iter_mut().enumerate() {
-                    for dy in 0..block {
-                        *sk += self.hsum[k][(y + dy) * w + x];
+        let s = l0.stride;
+        // Gradient row j is image row j - rb, columns -rb .. w + rb (inside the replicated
+        // padding, which is at least rb + 2 wide).
+        for j in 0..h + 2 * rb {
+            let first = (j + l0.pad - rb - 1) * s + (l0.pad - rb - 1);
+            let a = &l0.img[first..first + ew + 2];
+            let b = &l0.img[first + s..first + s + ew + 2];
+            let c = &l0.img[first + 2 * s..first + 2 * s + ew + 2];
+            let [pxx, pxy, pyy] = &mut self.prod;
+            let (pxx, pxy, pyy) = (&mut pxx[..ew], &mut pxy[..ew], &mut pyy[..ew]);
+            for x in 0..ew {
+                // Scharr, [-3 0 3; -10 0 10; -3 0 3] / 32 and its transpose.
+                let gx = (3.0 * (a[x + 2] - a[x] + c[x + 2] - c[x]) + 10.0 * (b[x + 2] - b[x]))
+                    * (1.0 / 32.0);
+                let gy = (3.0 * (c[x] - a[x] + c[x + 2] - a[x + 2]) + 10.0 * (c[x + 1] - a[x + 1]))
+                    * (1.0 / 32.0);
+                pxx[x] = gx * gx;
+                pxy[x] = gx * gy;
+                pyy[x] = gy * gy;
+            }
+            let slot = (j % block) * w;
+            for k in 0..3 {
+                let (p, out) = (&self.prod[k], &mut self.ring[k][slot..slot + w]);
+                out.copy_from_slice(&p[..w]);
+                for i in 1..block {
+                    for (o, &v) in out.iter_mut().zip(&p[i..i + w]) {
+                        *o += v;
                     }
                 }
-                let [a, b, c] = s;
+            }
+            // Output row y covers gradient rows y .. y + block - 1 (image rows y - rb ..= y + rb).
+            if j + 1 < block {
+                continue;
+            }
+            let y = j + 1 - block;
+            let [sa, sb, sc] = &mut self.acc;
+            let (sa, sb, sc) = (&mut sa[..w], &mut sb[..w], &mut sc[..w]);
+            sa.copy_from_slice(&self.ring[0][..w]);
+            sb.copy_from_slice(&self.ring[1][..w]);
+            sc.copy_from_slice(&self.ring[2][..w]);
+            for r in 1..block {
+                let o = r * w;
+                for (a, &v) in sa.iter_mut().zip(&self.ring[0][o..o + w]) {
+                    *a += v;
+                }
+                for (b, &v) in sb.iter_mut().zip(&self.ring[1][o..o + w]) {
+                    *b += v;
+                }
+                for (c, &v) in sc.iter_mut().zip(&self.ring[2][o..o + w]) {
+                    *c += v;
+                }
+            }
+            let out = &mut self.resp[y * w..(y + 1) * w];
+            for (((o, &a), &b), &c) in out.iter_mut().zip(&*sa).zip(&*sb).zip(&*sc) {
                 let l = ((a + c) - ((a - c) * (a - c) + 4.0 * b * b).sqrt()) * 0.5;
-                self.resp[y * w + x] = if l.is_finite() { l.max(0.0) } else { 0.0 };
+                // Non-finite (never for finite images) and rounding below zero both give 0.
+                *o = if l > 0.0 && l < f32::INFINITY { l } else { 0.0 };
             }
         }
     }
 
-    /// Local maxima above the quality threshold, best first (ties by row, then column).
-    fn candidates(&mut self, w: usize, h: usize, cfg: &DetectConfig) {
+    // Local maxima above the quality threshold, best first (ties by row, then column).
+    avx2_method!(candidates => candidates_body(w: usize, h: usize, cfg: &DetectConfig));
+
+    #[inline(always)]
+    fn candidates_body(&mut self, w: usize, h: usize, cfg: &DetectConfig) {
         self.cands.clear();
-        let max = self.resp.iter().copied().fold(0f32, f32::max);
+        // The best response, eight lanes at a time (the selects vectorise; `f32::max` would not).
+        let mut lanes = [0f32; 8];
+        let chunks = self.resp.chunks_exact(8);
+        let rest = chunks.remainder();
+        for c in chunks {
+            for l in 0..8 {
+                lanes[l] = if c[l] > lanes[l] { c[l] } else { lanes[l] };
+            }
+        }
+        let max = lanes
+            .iter()
+            .chain(rest)
+            .fold(0f32, |m, &v| if v > m { v } else { m });
         if max <= 0.0 {
             return;
         }
@@ -183,33 +275,44 @@ impl Detector {
         if w <= 2 * m || h <= 2 * m {
             return;
         }
+        self.colmax.resize(w, 0.0);
+        self.flags.resize(w, 0);
         let r = &self.resp;
         for y in m..h - m {
-            for x in m..w - m {
-                let v = r[y * w + x];
-                if v < thr {
+            let (r0, r1, r2) = (
+                &r[(y - 1) * w..y * w],
+                &r[y * w..(y + 1) * w],
+                &r[(y + 1) * w..(y + 2) * w],
+            );
+            for (((cm, &a), &b), &c) in self.colmax.iter_mut().zip(r0).zip(r1).zip(r2) {
+                let ab = if a > b { a } else { b };
+                *cm = if ab > c { ab } else { c };
+            }
+            // A local maximum: no neighbour above it (ties are all maxima), as OpenCV's dilation
+            // test.
+            let cm = &self.colmax;
+            let n = w - 2 * m;
+            let fl = &mut self.flags[..n];
+            let nb = cm[m - 1..].iter().zip(&cm[m..]).zip(&cm[m + 1..]);
+            for ((f, &v), ((&l, &c), &rr)) in fl.iter_mut().zip(&r1[m..w - m]).zip(nb) {
+                let lc = if l > c { l } else { c };
+                let top = if lc > rr { lc } else { rr };
+                *f = ((v >= thr) & (v >= top)) as u32;
+            }
+            // Flags are sparse: skip eight at a time.
+            for (k, f8) in self.flags[..n].chunks(8).enumerate() {
+                if f8.iter().fold(0, |a, &f| a | f) == 0 {
                     continue;
                 }
-                let mut is_max = true;
-                'n: for ny in y.saturating_sub(1)..(y + 2).min(h) {
-                    for nx in x.saturating_sub(1)..(x + 2).min(w) {
-                        if r[ny * w + nx] > v {
-                            is_max = false;
-                            break 'n;
-                        }
+                for (i, &f) in f8.iter().enumerate() {
+                    if f != 0 {
+                        let x = m + 8 * k + i;
+                        self.cands.push(cand_key(r1[x], x, y));
                     }
-                }
-                if is_max {
-                    self.cands.push(Cand {
-                        r: v,
-                        x: x as u32,
-                        y: y as u32,
-                    });
                 }
             }
         }
-        self.cands
-            .sort_unstable_by(|a, b| b.r.total_cmp(&a.r).then(a.y.cmp(&b.y)).then(a.x.cmp(&b.x)));
+        self.cands.sort_unstable();
     }
 
     /// Detect corners in `l0`, keeping `min_distance` from `existing` and among themselves, shared
@@ -225,7 +328,8 @@ impl Detector {
         let (w, h) = (l0.w, l0.h);
         self.response(l0, cfg.block_size);
         self.candidates(w, h, cfg);
-        let mut occ = Occupancy::new(w, h, cfg.min_distance);
+        let occ = &mut self.occ;
+        occ.reset(w, h, cfg.min_distance);
         for &p in existing {
             occ.insert(p);
         }
@@ -242,14 +346,15 @@ impl Detector {
             &[true]
         };
         for &by_cell in passes {
-            for (i, c) in self.cands.iter().enumerate() {
+            for (i, &key) in self.cands.iter().enumerate() {
                 if out.len() >= quota.max_new {
                     return out;
                 }
                 if self.state[i] != 0 {
                     continue;
                 }
-                let p = [c.x as f32, c.y as f32];
+                let (x, y) = cand_xy(key);
+                let p = [x as f32, y as f32];
                 let cell = cell_of(p[0], p[1], w, h, quota.cols, quota.rows);
                 if by_cell && quota.per_cell[cell] == 0 {
                     continue;

@@ -319,6 +319,25 @@ fn add_summary(a: &mut TrackSummary, b: &TrackSummary) {
     a.timings.add(&b.timings);
 }
 
+/// Write one frame's record, add the time to `write`, and report the frame to `stats`.
+fn emit_frame<W: Write>(
+    writer: &mut TrackStreamWriter<W>,
+    record: &FrameRecord,
+    mut frame: FrameStats,
+    write: &mut Duration,
+    stats: &mut Option<&mut dyn FnMut(&FrameStats)>,
+) -> Result<(), TrackError> {
+    let t = Instant::now();
+    writer.frame(record)?;
+    let dt = t.elapsed();
+    *write += dt;
+    if let Some(f) = stats.as_mut() {
+        frame.timings.write = dt;
+        f(&frame);
+    }
+    Ok(())
+}
+
 /// [`track_frames`] with the focus pass when [`TrackerParams::focus`] is enabled (see the module
 /// docs): `open` gives the frame source, and is called twice when the first pass saw motion.
 /// Without the focus pass this is exactly [`track_frames`] on `open()`.
@@ -350,21 +369,15 @@ where
     let mut decode = t0.elapsed();
     let mut tracker = Tracker::new(params.clone(), &first)?;
     let mut write = Duration::ZERO;
-    let mut emit = |record: &FrameRecord, s: FrameStats| -> Result<(), TrackError> {
-        let t = Instant::now();
-        writer.frame(record)?;
-        let dt = t.elapsed();
-        write += dt;
-        if let Some(f) = stats.as_mut() {
-            let mut s = s;
-            s.timings.write = dt;
-            f(&s);
-        }
-        Ok(())
-    };
     let existing: Vec<[f32; 2]> = tracker.record().points.iter().map(|p| [p.x, p.y]).collect();
     let mut survey = MotionSurvey::first(tracker.record());
-    emit(tracker.record(), *tracker.last_stats())?;
+    emit_frame(
+        writer,
+        tracker.record(),
+        *tracker.last_stats(),
+        &mut write,
+        &mut stats,
+    )?;
     let mut frames_seen = 1usize;
     for frame in frames {
         let t = Instant::now();
@@ -372,7 +385,13 @@ where
         decode += t.elapsed();
         tracker.step(&frame)?;
         survey.observe(tracker.record());
-        emit(tracker.record(), *tracker.last_stats())?;
+        emit_frame(
+            writer,
+            tracker.record(),
+            *tracker.last_stats(),
+            &mut write,
+            &mut stats,
+        )?;
         frames_seen += 1;
     }
     let mut summary = tracker.summary();
@@ -424,19 +443,13 @@ where
         writer.begin_pass(offset)?;
         write += t.elapsed();
     }
-    let mut emit = |record: &FrameRecord, s: FrameStats| -> Result<(), TrackError> {
-        let t = Instant::now();
-        writer.frame(record)?;
-        let dt = t.elapsed();
-        write += dt;
-        if let Some(f) = stats.as_mut() {
-            let mut s = s;
-            s.timings.write = dt;
-            f(&s);
-        }
-        Ok(())
-    };
-    emit(&shifted(extra.record()), *extra.last_stats())?;
+    emit_frame(
+        writer,
+        &shifted(extra.record()),
+        *extra.last_stats(),
+        &mut write,
+        &mut stats,
+    )?;
     let mut k = 1;
     for frame in frames {
         let t = Instant::now();
@@ -448,7 +461,13 @@ where
             )));
         }
         extra.step(&frame)?;
-        emit(&shifted(extra.record()), *extra.last_stats())?;
+        emit_frame(
+            writer,
+            &shifted(extra.record()),
+            *extra.last_stats(),
+            &mut write,
+            &mut stats,
+        )?;
         k += 1;
     }
     if k != frames_seen {

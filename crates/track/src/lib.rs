@@ -41,9 +41,10 @@
 //!   start by more than [`TrackerParams::fb_threshold`].
 //!
 //! Coordinates are those of the tracks stream: pixel `(i, j)` has its centre at `(i, j)`. Images
-//! are grey, `f32`, on the 0–255 scale ([`GrayImage`]). The inner loops use AVX2 when the
-//! processor has it and SSE2 otherwise; per-feature work runs on rayon's pool, and results do not
-//! depend on the number of threads.
+//! are grey, `f32`, on the 0–255 scale ([`GrayImage`]). The inner loops use AVX2 and FMA when the
+//! processor has them and SSE2 (or plain Rust) otherwise; per-feature work runs on rayon's pool
+//! with one scratch per worker thread kept from frame to frame, and results do not depend on the
+//! number of threads. Tracking allocates nothing per frame once its buffers have grown.
 //!
 //! ```
 //! use articulate_track::{synth::BlobTexture, GrayImage, Status, Tracker, TrackerParams};
@@ -492,6 +493,8 @@ pub struct Tracker {
     next_id: u32,
     record: FrameRecord,
     scratch: Scratch,
+    /// Scratches of the worker threads (index: rayon's thread index).
+    pool: Vec<std::sync::Mutex<Scratch>>,
     detector: Detector,
     grid: (usize, usize),
     cell_target: Vec<u32>,
@@ -528,6 +531,23 @@ impl Scratch {
     }
 }
 
+/// Motion (pixels of a level) the backward pass of the forward–backward check is trusted to recover
+/// on one level from a start at no motion: each further level doubles it.
+const FB_LEVEL_REACH_PX: f32 = 1.0;
+
+/// Pyramid levels the backward pass needs for a forward motion of `moved` pixels: the finest level
+/// and as many coarser ones as reach `moved` within [`FB_LEVEL_REACH_PX`] on the coarsest.
+fn fb_levels(moved: f32) -> usize {
+    let mut levels = 1;
+    let mut reach = FB_LEVEL_REACH_PX;
+    // NaN and huge motions: every level.
+    while (moved.is_nan() || moved > reach) && levels < 16 {
+        levels += 1;
+        reach *= 2.0;
+    }
+    levels
+}
+
 /// Track one feature from `prev` to `next`; the status and the new position (the old one when lost).
 #[allow(clippy::too_many_arguments)]
 fn track_feature(
@@ -540,7 +560,7 @@ fn track_feature(
     scratch: &mut Scratch,
 ) -> (Status, [f32; 2]) {
     let (w, joint) = (&mut scratch.window, &mut scratch.joint);
-    let pos = match lk::track_point(prev, next, p, cfg, w, joint, true) {
+    let pos = match lk::track_point(prev, next, p, cfg, w, joint, true, usize::MAX) {
         Lk::Outside => return (Status::OutOfView, p),
         Lk::LowTexture => return (Status::LowTexture, p),
         Lk::NonFinite => return (Status::Diverged, p),
@@ -569,7 +589,7 @@ fn track_feature(
                     &next.levels[0],
                     p,
                     pos,
-                    params.window / 2,
+                    w,
                     &mut scratch.rigid,
                 )
                 .unwrap_or(pos)
@@ -579,7 +599,10 @@ fn track_feature(
         }
     };
     if let Some(thr) = params.fb_threshold {
-        match lk::track_point(next, prev, pos, cfg, w, joint, false) {
+        // The backward pass starts, as the forward one, from no motion, and needs only the levels
+        // that reach the motion the forward pass found (a still feature: the finest level alone).
+        let levels = fb_levels((pos[0] - p[0]).hypot(pos[1] - p[1]));
+        match lk::track_point(next, prev, pos, cfg, w, joint, false, levels) {
             Lk::Found { pos: back, .. }
                 if (back[0] - p[0]).powi(2) + (back[1] - p[1]).powi(2) <= thr * thr => {}
             // The window has no texture left in the new frame.
@@ -607,21 +630,25 @@ impl Tracker {
     /// Detect features in the first frame. Fails on invalid parameters or an image smaller than
     /// 3x3 (or than twice the border margin).
     pub fn new(params: TrackerParams, first_frame: &GrayImage) -> Result<Tracker, TrackError> {
+        Tracker::start(params, first_frame, true)
+    }
+
+    /// [`Tracker::new`], detecting features or not (`Tracker::with_points` places its own).
+    fn start(
+        params: TrackerParams,
+        first_frame: &GrayImage,
+        detect: bool,
+    ) -> Result<Tracker, TrackError> {
         params.validate()?;
+        check_first_frame(&params, first_frame)?;
         let (width, height) = (first_frame.width(), first_frame.height());
-        let min_side = (2.0 * params.border_margin + 1.0).max(3.0);
-        if (width as f32) < min_side || (height as f32) < min_side {
-            return Err(TrackError::Image(format!(
-                "frame 0 is {width}x{height}, too small to track (at least {min_side}x{min_side})"
-            )));
-        }
         let levels = pyramid::level_count(
             width as usize,
             height as usize,
             params.max_level,
             params.window,
         );
-        let pad = lk::pad_for(params.window).max(params.block_size / 2 + 2);
+        let pad = frame_pad(&params);
         let grid = match params.spread {
             Spread::Grid { cols, rows } => (cols as usize, rows as usize),
             Spread::None => REDETECT_GRID,
@@ -630,6 +657,7 @@ impl Tracker {
             lk: params.lk_config(),
             det: params.detect_config(),
             scratch: Scratch::new(params.window),
+            pool: Vec::new(),
             params,
             width,
             height,
@@ -663,32 +691,17 @@ impl Tracker {
         let t0 = Instant::now();
         t.prev.build(first_frame, levels, pad);
         let t1 = Instant::now();
-        let (cols, rows, per_cell) = match t.params.spread {
-            Spread::Grid { cols, rows } => {
-                let cells = (cols * rows) as usize;
-                (
-                    cols as usize,
-                    rows as usize,
-                    ((t.params.max_features as f32 * t.params.grid_share) as usize / cells).max(1)
-                        as u32,
-                )
-            }
-            Spread::None => (1, 1, t.params.max_features as u32),
+        let found = if detect {
+            initial_detection(
+                &t.params,
+                &t.det,
+                &t.prev.levels[0],
+                &mut t.detector,
+                &mut t.scratch.window,
+            )
+        } else {
+            Vec::new()
         };
-        let mut quota = vec![per_cell; cols * rows];
-        let found = t.detector.detect(
-            &t.prev.levels[0],
-            &t.det,
-            &[],
-            Quota {
-                cols,
-                rows,
-                per_cell: &mut quota,
-                global_fill: true,
-                max_new: t.params.max_features,
-            },
-            &mut t.scratch.window,
-        );
         for p in found {
             let c = cell_of(p[0], p[1], width as usize, height as usize, grid.0, grid.1);
             t.cell_target[c] += 1;
@@ -741,15 +754,24 @@ impl Tracker {
         let (prev, next) = (&self.prev, &self.next);
         let (params, cfg) = (&self.params, &self.lk);
         let size = (self.width as f32, self.height as f32);
-        if rayon::current_num_threads() > 1 && self.pos.len() >= 64 {
+        let threads = rayon::current_num_threads();
+        if threads > 1 && self.pos.len() >= 64 {
+            // One scratch per worker thread, kept from frame to frame (no allocation per frame);
+            // a feature's result does not depend on which scratch it used.
             let win = params.window;
+            if self.pool.len() < threads {
+                self.pool
+                    .resize_with(threads, || std::sync::Mutex::new(Scratch::new(win)));
+            }
+            let pool = &self.pool;
             self.order
                 .par_iter()
                 .with_min_len(16)
-                .map_init(
-                    || Scratch::new(win),
-                    |w, &i| track_feature(prev, next, pos[i as usize], params, cfg, size, w),
-                )
+                .map(|&i| {
+                    let slot = rayon::current_thread_index().unwrap_or(0) % pool.len();
+                    let mut w = pool[slot].lock().unwrap_or_else(|e| e.into_inner());
+                    track_feature(prev, next, pos[i as usize], params, cfg, size, &mut w)
+                })
                 .collect_into_vec(&mut self.sorted);
         } else {
             self.sorted.clear();
@@ -966,6 +988,87 @@ pub fn detect_features(
     img: &GrayImage,
     params: &TrackerParams,
 ) -> Result<Vec<[f32; 2]>, TrackError> {
-    let t = Tracker::new(params.clone(), img)?;
-    Ok(t.pos)
+    params.validate()?;
+    check_first_frame(params, img)?;
+    // Only the finest level: detection reads nothing else.
+    let mut pyr = Pyramid::default();
+    pyr.build(img, 1, frame_pad(params));
+    let mut window = Window::new(params.window);
+    Ok(initial_detection(
+        params,
+        &params.detect_config(),
+        &pyr.levels[0],
+        &mut Detector::default(),
+        &mut window,
+    ))
+}
+
+/// The tracker's pyramid, for benchmarks only (`benches/`): not part of the API.
+#[doc(hidden)]
+#[derive(Debug, Default)]
+pub struct BenchPyramid(Pyramid);
+
+impl BenchPyramid {
+    /// Build the pyramid of `img` as [`Tracker::step`] does for each frame (buffers reused).
+    #[doc(hidden)]
+    pub fn build(&mut self, img: &GrayImage, params: &TrackerParams) -> usize {
+        let (w, h) = (img.width() as usize, img.height() as usize);
+        let levels = pyramid::level_count(w, h, params.max_level, params.window);
+        self.0.build(img, levels, frame_pad(params));
+        self.0.n
+    }
+}
+
+/// Border of replicated pixels around every pyramid level: what the tracking windows and the
+/// detector's gradients read.
+fn frame_pad(params: &TrackerParams) -> usize {
+    lk::pad_for(params.window).max(params.block_size / 2 + 2)
+}
+
+/// A first frame too small to track is an error.
+fn check_first_frame(params: &TrackerParams, first_frame: &GrayImage) -> Result<(), TrackError> {
+    let (width, height) = (first_frame.width(), first_frame.height());
+    let min_side = (2.0 * params.border_margin + 1.0).max(3.0);
+    if (width as f32) < min_side || (height as f32) < min_side {
+        return Err(TrackError::Image(format!(
+            "frame 0 is {width}x{height}, too small to track (at least {min_side}x{min_side})"
+        )));
+    }
+    Ok(())
+}
+
+/// The detection of a first frame: every grid cell's share of the budget first, then the best
+/// remaining corners anywhere (see [`Spread`]).
+fn initial_detection(
+    params: &TrackerParams,
+    det: &DetectConfig,
+    l0: &pyramid::Level,
+    detector: &mut Detector,
+    window: &mut Window,
+) -> Vec<[f32; 2]> {
+    let (cols, rows, per_cell) = match params.spread {
+        Spread::Grid { cols, rows } => {
+            let cells = (cols * rows) as usize;
+            (
+                cols as usize,
+                rows as usize,
+                ((params.max_features as f32 * params.grid_share) as usize / cells).max(1) as u32,
+            )
+        }
+        Spread::None => (1, 1, params.max_features as u32),
+    };
+    let mut quota = vec![per_cell; cols * rows];
+    detector.detect(
+        l0,
+        det,
+        &[],
+        Quota {
+            cols,
+            rows,
+            per_cell: &mut quota,
+            global_fill: true,
+            max_new: params.max_features,
+        },
+        window,
+    )
 }

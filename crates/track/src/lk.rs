@@ -5,7 +5,7 @@
 //! once; each iteration then only samples the window of the *next* frame at the current estimate and
 //! accumulates four sums (Baker & Matthews' inverse compositional algorithm: the Hessian does not
 //! change within a level). All pixels of a window share one sub-pixel offset, so bilinear
-//! interpolation uses four constant weights and rows are read as plain slices (SSE2 kernels in
+//! interpolation uses constant weights and rows are read as plain slices (AVX2/SSE2 kernels in
 //! [`crate::simd`]).
 //!
 //! With illumination compensation on, the residual is `g (I - mean I) - (T - mean T)` with the gain
@@ -16,12 +16,28 @@
 //! window in the next image is cut by that image's edge, the iteration (and the final residual)
 //! also masks the pixels that fall outside it, recomputing the template sums for the joint mask, so
 //! replicated border pixels do not pull the final estimate.
+//!
+//! Cost (the tracker's time goes here): a template is one pass of bilinear lerps down each 8-column
+//! block of the patch, one fused pass for the Scharr filter, the copy and the masks, and one pass
+//! for its nine sums; an iteration is one pass that interpolates and accumulates four sums, two
+//! rows at a time into two sets of accumulators. The number of iterations is kept down by the step
+//! length control of [`iterate`] and by a looser tolerance on the coarse levels
+//! ([`COARSE_EPSILON_PX`]); the finest level still iterates to the tracker's epsilon. The masks of a
+//! window inside the image are written once and kept; only windows cut by the image's edge take
+//! the masked path.
 
 use crate::pyramid::{Level, Pyramid};
 use crate::simd;
+use crate::simd::LANES;
 
-/// Lanes of the SIMD kernels.
-const LANES: usize = 8;
+/// Iterations on levels above the finest stop when the update is below this many pixels of that
+/// level (or below the tracker's epsilon if that is larger). A coarse level only gives the next
+/// one its starting point, within a small fraction of that level's reach (a few pixels); iterating
+/// it to 0.01 px costs steps and changes nothing at the finest level, which iterates to the
+/// tracker's epsilon.
+pub(crate) const COARSE_EPSILON_PX: f32 = 0.05;
+/// Smallest factor the step length control may apply to a Gauss–Newton step (see [`iterate`]).
+const MIN_STEP_SCALE: f32 = 0.5;
 /// OpenCV's fixed-point scale of the spatial gradient matrix (its derivatives are 32 x the gradient
 /// and its sums are scaled by 2^-20): the minimum eigenvalue is compared as `lambda_min / (1024 area)`.
 const OPENCV_EIG_SCALE: f64 = 1024.0;
@@ -58,9 +74,17 @@ pub(crate) struct Window {
     m: Vec<f32>,
     colmask: Vec<f32>,
     rowmask: Vec<f32>,
+    /// `colmask` and `rowmask` are those of a cut window (else of a window inside the image).
+    masks_cut: bool,
+    /// `m` holds the mask of a window inside the image.
+    m_uncut: bool,
+    /// Columns of the next frame's window inside that frame (the masked path).
+    colin: Vec<f32>,
     patch: Vec<f32>,
     scratch: Vec<f32>,
     buf: Vec<f32>,
+    /// The finest level's template of the last `track_point` (for the rigid refinement).
+    level0: Option<Template>,
 }
 
 impl Window {
@@ -77,11 +101,49 @@ impl Window {
             m: vec![0.0; n],
             colmask: vec![0.0; wp],
             rowmask: vec![0.0; win],
+            // Forces the first template to write the masks.
+            masks_cut: true,
+            m_uncut: false,
+            colin: vec![0.0; wp],
             patch: vec![0.0; simd::patch_width(wp) * (win + 2)],
             scratch: vec![0.0; 2 * wp * (win + 2)],
             buf: vec![0.0; n],
+            level0: None,
         }
     }
+
+    /// Window side, half side, padded row length.
+    pub fn dims(&self) -> (usize, usize, usize) {
+        (self.win, self.hw, self.wp)
+    }
+
+    /// The finest level's template of the last `track_point`, if it got there.
+    pub fn level0(&self) -> Option<&Template> {
+        self.level0.as_ref()
+    }
+
+    /// Template intensities and mask, and the next frame's window last sampled (each
+    /// `win * wp`, row-major).
+    pub fn buffers(&self) -> WindowBuffers<'_> {
+        WindowBuffers {
+            t: &self.t,
+            m: &self.m,
+            sampled: &self.buf,
+        }
+    }
+
+    /// The template's interpolated patch (the window and one pixel around it, rows
+    /// `simd::patch_width(wp)` apart).
+    pub fn patch(&self) -> &[f32] {
+        &self.patch
+    }
+}
+
+/// Views of a [`Window`]'s buffers (see [`Window::buffers`]).
+pub(crate) struct WindowBuffers<'a> {
+    pub t: &'a [f32],
+    pub m: &'a [f32],
+    pub sampled: &'a [f32],
 }
 
 /// What one level's template gives the iterations.
@@ -109,6 +171,19 @@ pub(crate) struct Template {
 }
 
 impl Template {
+    /// Mean intensity over the pixels inside.
+    pub fn mean(&self) -> f32 {
+        self.mean
+    }
+    /// Standard deviation of the intensity over the pixels inside.
+    pub fn sd(&self) -> f32 {
+        self.sd
+    }
+    /// Pixels inside.
+    pub fn count(&self) -> f32 {
+        self.n
+    }
+
     /// From the sums, about `c` (which becomes the offset), of `u = T - c` over the `n` pixels
     /// inside: `[sum m u, sum m u^2, sum gx, sum gy, sum gx u, sum gy u, sum gx^2, sum gx gy,
     /// sum gy^2]`; `None` when no pixel is inside.
@@ -201,16 +276,6 @@ fn floor(x: f32) -> f32 {
     }
 }
 
-#[inline]
-fn weights(ax: f32, ay: f32) -> [f32; 4] {
-    [
-        (1.0 - ax) * (1.0 - ay),
-        ax * (1.0 - ay),
-        (1.0 - ax) * ay,
-        ax * ay,
-    ]
-}
-
 /// Whether the window around `q` reaches outside the image of `level`.
 #[inline]
 fn is_cut(level: &Level, q: [f32; 2], hw: usize) -> bool {
@@ -243,31 +308,53 @@ pub(crate) fn build_template(level: &Level, p: [f32; 2], w: &mut Window) -> Opti
     let (xmax, ymax) = ((level.w - 1) as f32, (level.h - 1) as f32);
     let (x0, y0) = (p[0] - hw as f32, p[1] - hw as f32);
     let cut = x0 < 0.0 || y0 < 0.0 || x0 + (win - 1) as f32 > xmax || y0 + (win - 1) as f32 > ymax;
-    for (c, cm) in w.colmask.iter_mut().enumerate() {
-        *cm = if c < win && (!cut || inside(x0, c, xmax) > 0.0) {
-            1.0
-        } else {
-            0.0
-        };
+    // The masks of a window inside the image are the same every time: written only when the last
+    // window was cut (most windows are not).
+    if cut || w.masks_cut {
+        for (c, cm) in w.colmask.iter_mut().enumerate() {
+            *cm = if c < win && (!cut || inside(x0, c, xmax) > 0.0) {
+                1.0
+            } else {
+                0.0
+            };
+        }
+        for (r, rm) in w.rowmask.iter_mut().enumerate() {
+            *rm = if !cut || inside(y0, r, ymax) > 0.0 {
+                1.0
+            } else {
+                0.0
+            };
+        }
+        w.masks_cut = cut;
     }
-    for (r, rm) in w.rowmask.iter_mut().enumerate() {
-        *rm = if !cut || inside(y0, r, ymax) > 0.0 {
-            1.0
-        } else {
-            0.0
-        };
-    }
-    let cols_in = w.colmask.iter().filter(|&&v| v > 0.0).count();
-    let rows_in = w.rowmask.iter().filter(|&&v| v > 0.0).count();
-    simd::fill_template(
+    // The mask of a window inside the image stays in `w.m` from one such window to the next.
+    let uncut = if cut {
+        w.m_uncut = false;
+        simd::UncutMasks::No
+    } else if w.m_uncut {
+        simd::UncutMasks::MaskWritten
+    } else {
+        w.m_uncut = true;
+        simd::UncutMasks::WriteMask
+    };
+    let (cols_in, rows_in) = if cut {
+        (
+            w.colmask.iter().filter(|&&v| v > 0.0).count(),
+            w.rowmask.iter().filter(|&&v| v > 0.0).count(),
+        )
+    } else {
+        (win, win)
+    };
+    let (c0, u) = simd::fill_template(
         &level.img,
         base - s - 1,
         s,
         win,
         wp,
-        weights(ax, ay),
+        [ax, ay],
         &w.colmask,
         &w.rowmask,
+        uncut,
         &mut w.patch,
         &mut w.scratch,
         &mut w.t,
@@ -275,10 +362,8 @@ pub(crate) fn build_template(level: &Level, p: [f32; 2], w: &mut Window) -> Opti
         &mut w.gy,
         &mut w.m,
     )?;
-    // Sums about the centre pixel's value (no loss of precision for faint textures on a bright
+    // Sums are about the centre pixel's value (no loss of precision for faint textures on a bright
     // background).
-    let c0 = w.t[hw * wp + hw];
-    let u = simd::template_sums(&w.t, &w.gx, &w.gy, &w.m, c0)?;
     Template::from_sums(
         (cols_in * rows_in) as f64,
         c0 as f64,
@@ -308,7 +393,7 @@ fn sample_sums(level: &Level, q: [f32; 2], w: &Window, c0: f32) -> Option<[f32; 
         level.stride,
         w.win,
         w.wp,
-        weights(ax, ay),
+        [ax, ay],
         c0,
         &w.gx,
         &w.gy,
@@ -321,25 +406,37 @@ fn sample_sums(level: &Level, q: [f32; 2], w: &Window, c0: f32) -> Option<[f32; 
 fn sample_window(level: &Level, q: [f32; 2], w: &mut Window, joint: &mut [f32]) -> Option<()> {
     let (hw, wp, win) = (w.hw, w.wp, w.win);
     let (base, ax, ay) = origin(level, q, hw, wp, win, 0, 0)?;
-    let [w00, w01, w10, w11] = weights(ax, ay);
-    let s = level.stride;
+    simd::sample_window(
+        &level.img,
+        base,
+        level.stride,
+        win,
+        wp,
+        [ax, ay],
+        &mut w.buf,
+    )?;
     let (xmax, ymax) = ((level.w - 1) as f32, (level.h - 1) as f32);
     let (x0, y0) = (q[0] - hw as f32, q[1] - hw as f32);
+    // The next frame's mask is separable: columns inside times rows inside.
+    for (c, cm) in w.colin.iter_mut().enumerate() {
+        *cm = inside(x0, c, xmax);
+    }
     for r in 0..win {
-        let a = base + r * s;
-        let (r0, r1) = (&level.img[a..a + wp + 1], &level.img[a + s..a + s + wp + 1]);
         let o = r * wp;
         let row_in = inside(y0, r, ymax);
-        for c in 0..wp {
-            w.buf[o + c] = w00 * r0[c] + w01 * r0[c + 1] + w10 * r1[c] + w11 * r1[c + 1];
-            joint[o + c] = w.m[o + c] * row_in * inside(x0, c, xmax);
+        for ((j, &m), &cm) in joint[o..o + wp]
+            .iter_mut()
+            .zip(&w.m[o..o + wp])
+            .zip(&w.colin)
+        {
+            *j = m * (row_in * cm);
         }
     }
     Some(())
 }
 
 /// Template and the four sums (about the template's offset) for a window cut by the next image's
-/// edge: only pixels inside both images count. (Slow path, for the few windows at the border.)
+/// edge: only pixels inside both images count. (The path of the few windows at the border.)
 fn masked_sums(
     level: &Level,
     q: [f32; 2],
@@ -347,41 +444,20 @@ fn masked_sums(
     joint: &mut Vec<f32>,
     c: f32,
 ) -> Option<(Template, [f32; 4])> {
-    joint.resize(w.wp * w.win, 0.0);
-    sample_window(level, q, w, joint)?;
-    let c = c as f64;
-    let mut s = [0f64; 9];
-    let mut i4 = [0f64; 4];
-    let mut n = 0f64;
     let n_px = w.wp * w.win;
-    let pixels = joint[..n_px]
-        .iter()
-        .zip(&w.t[..n_px])
-        .zip(&w.gx[..n_px])
-        .zip(&w.gy[..n_px])
-        .zip(&w.buf[..n_px]);
-    for ((((&mk, &t), &gx), &gy), &v) in pixels {
-        if mk == 0.0 {
-            continue;
-        }
-        let (t, gx, gy, v) = (t as f64 - c, gx as f64, gy as f64, v as f64 - c);
-        n += 1.0;
-        s[0] += t;
-        s[1] += t * t;
-        s[2] += gx;
-        s[3] += gy;
-        s[4] += gx * t;
-        s[5] += gy * t;
-        s[6] += gx * gx;
-        s[7] += gx * gy;
-        s[8] += gy * gy;
-        i4[0] += v;
-        i4[1] += v * v;
-        i4[2] += gx * v;
-        i4[3] += gy * v;
-    }
-    let tpl = Template::from_sums(n, c, s, (w.win * w.win) as f64)?;
-    Some((tpl, i4.map(|v| v as f32)))
+    joint.resize(n_px, 0.0);
+    sample_window(level, q, w, joint)?;
+    let s = simd::masked_sums(
+        &w.t[..n_px],
+        &w.gx[..n_px],
+        &w.gy[..n_px],
+        &w.buf[..n_px],
+        &joint[..n_px],
+        c,
+    );
+    let u = [s[1], s[2], s[3], s[4], s[5], s[6], s[7], s[8], s[9]].map(|v| v as f64);
+    let tpl = Template::from_sums(s[0] as f64, c as f64, u, (w.win * w.win) as f64)?;
+    Some((tpl, [s[10], s[11], s[12], s[13]]))
 }
 
 /// Mean absolute residual (after gain and bias compensation when on) and normalised
@@ -400,24 +476,20 @@ fn residual(
     }
     let (hw, wp, win) = (w.hw, w.wp, w.win);
     let (base, ax, ay) = origin(level, q, hw, wp, win, 0, 0)?;
-    let wts = weights(ax, ay);
-    let mu_t = tpl.mean;
-    for ((b, &t), &m) in w.buf.iter_mut().zip(&w.t).zip(&w.m) {
-        *b = (t - mu_t) * m;
-    }
-    // Sums of I - mean T: the correlation's numerator is sum m (T - mean T)(I - mean T).
-    let [si, sii, sti, _] = simd::window_sums(
+    // The samples stay in `w.buf` for the rigid refinement.
+    simd::sample_window(
         &level.img,
         base,
         level.stride,
         win,
         wp,
-        wts,
-        mu_t,
-        &w.buf,
-        &w.m,
-        &w.m,
+        [ax, ay],
+        &mut w.buf,
     )?;
+    let n_px = win * wp;
+    let mu_t = tpl.mean;
+    // Sums of I - mean T: the correlation's numerator is sum m (T - mean T)(I - mean T).
+    let [si, sii, sti] = simd::window_stats(&w.buf[..n_px], &w.t[..n_px], &w.m[..n_px], mu_t);
     let n = tpl.n as f64;
     let mu = si as f64 / n;
     let sd_i = (sii as f64 / n - mu * mu).max(0.0).sqrt();
@@ -433,21 +505,12 @@ fn residual(
     } else {
         [1.0, 0.0, 0.0]
     };
-    let err = simd::abs_residual(
-        &level.img,
-        base,
-        level.stride,
-        win,
-        wp,
-        wts,
-        &w.t,
-        &w.m,
-        gbb,
-    )?;
+    let err = simd::abs_residual(&w.buf[..n_px], &w.t[..n_px], &w.m[..n_px], gbb);
     Some((err / tpl.n, ncc))
 }
 
-/// [`residual`] for a window cut by the next image's edge (slow path).
+/// [`residual`] for a window cut by the next image's edge (the path of the few windows at the
+/// border).
 fn residual_masked(
     level: &Level,
     q: [f32; 2],
@@ -455,22 +518,14 @@ fn residual_masked(
     cfg: &LkConfig,
     joint: &mut Vec<f32>,
 ) -> Option<(f32, f32)> {
-    joint.resize(w.wp * w.win, 0.0);
+    let n_px = w.wp * w.win;
+    joint.resize(n_px, 0.0);
     sample_window(level, q, w, joint)?;
-    let c = w.t[w.hw * w.wp + w.hw] as f64;
-    let (mut n, mut st, mut stt, mut si, mut sii, mut sti) = (0f64, 0f64, 0f64, 0f64, 0f64, 0f64);
-    for ((&i, &t), &m) in w.buf.iter().zip(&w.t).zip(joint.iter()) {
-        if m == 0.0 {
-            continue;
-        }
-        let (i, t) = (i as f64 - c, t as f64 - c);
-        n += 1.0;
-        st += t;
-        stt += t * t;
-        si += i;
-        sii += i * i;
-        sti += t * i;
-    }
+    let c = w.t[w.hw * w.wp + w.hw];
+    let (t, v, jm) = (&w.t[..n_px], &w.buf[..n_px], &joint[..n_px]);
+    let [si, sii, sti] = simd::window_stats(v, t, jm, c).map(|x| x as f64);
+    let [st, stt, _] = simd::window_stats(t, t, jm, c).map(|x| x as f64);
+    let n = jm.iter().filter(|&&m| m > 0.0).count() as f64;
     if n < 1.0 {
         return None;
     }
@@ -483,20 +538,18 @@ fn residual_masked(
     } else {
         0.0
     };
-    let (g, bi, bt) = if cfg.gain_bias {
+    let c = c as f64;
+    let gbb = if cfg.gain_bias {
         let g = if sd_i > 1e-3 {
             (sd_t / sd_i).clamp(1.0 / cfg.max_gain as f64, cfg.max_gain as f64)
         } else {
             cfg.max_gain as f64
         };
-        (g as f32, (mu_i + c) as f32, (mu_t + c) as f32)
+        [g as f32, (mu_i + c) as f32, (mu_t + c) as f32]
     } else {
-        (1.0, 0.0, 0.0)
+        [1.0, 0.0, 0.0]
     };
-    let mut err = 0f32;
-    for ((&i, &t), &m) in w.buf.iter().zip(&w.t).zip(joint.iter()) {
-        err += m * (g * (i - bi) - (t - bt)).abs();
-    }
+    let err = simd::abs_residual(v, t, jm, gbb);
     Some((err / n as f32, ncc))
 }
 
@@ -513,6 +566,14 @@ enum IterEnd {
 /// Iterate at one level; `mask_next`: mask the pixels outside the next image when the window is cut
 /// (done at the finest level only: coarse levels only give the starting point, and most of their
 /// windows touch the edge of their small images).
+///
+/// Step length: the Scharr gradient of the template underestimates the slope of fine texture (more
+/// so on coarse levels, where a blob is a pixel or two across), so the Gauss–Newton step overshoots
+/// and the iterations oscillate around the solution, each step about -0.6 times the one before.
+/// Two successive steps measure that ratio `rho`; later steps are scaled by `alpha = 1 / (1 - rho)`
+/// (kept in `[MIN_STEP_SCALE, 1]`), which lands on the limit of the oscillation. Only the path
+/// changes: the iterations still stop where the update vanishes, at the same solution, in fewer
+/// steps (OpenCV's "oscillating between two points" rule is the case `rho = -1`).
 fn iterate(
     level: &Level,
     q: &mut [f32; 2],
@@ -522,8 +583,16 @@ fn iterate(
     joint: &mut Vec<f32>,
     mask_next: bool,
 ) -> IterEnd {
-    let eps2 = cfg.epsilon * cfg.epsilon;
+    // Coarse levels only have to land within the next level's reach.
+    let eps = if mask_next {
+        cfg.epsilon
+    } else {
+        cfg.epsilon.max(COARSE_EPSILON_PX)
+    };
+    let eps2 = eps * eps;
     let mut prev = [0f32; 2];
+    let mut prev_raw = [0f32; 2];
+    let mut alpha = 1.0f32;
     for it in 0..cfg.max_iterations {
         let (tp, [si, sii, sxi, syi]) = if mask_next && is_cut(level, *q, w.hw) {
             match masked_sums(level, *q, w, joint, tpl.offset) {
@@ -551,11 +620,23 @@ fn iterate(
             let dc = tp.mean - tp.offset;
             (sxi - tp.sgxt - dc * tp.sgx, syi - tp.sgyt - dc * tp.sgy)
         };
-        let dx = tp.i11 * bx + tp.i12 * by;
-        let dy = tp.i12 * bx + tp.i22 * by;
-        if !(dx.is_finite() && dy.is_finite()) {
+        let rx = tp.i11 * bx + tp.i12 * by;
+        let ry = tp.i12 * bx + tp.i22 * by;
+        if !(rx.is_finite() && ry.is_finite()) {
             return IterEnd::NonFinite;
         }
+        if it > 0 {
+            let n2 = prev_raw[0] * prev_raw[0] + prev_raw[1] * prev_raw[1];
+            // Steps below the tolerance are too noisy to measure the ratio.
+            if n2 > eps2 {
+                let rho = (rx * prev_raw[0] + ry * prev_raw[1]) / n2;
+                if rho < 0.0 {
+                    alpha = (alpha / (1.0 - rho)).clamp(MIN_STEP_SCALE, 1.0);
+                }
+            }
+        }
+        prev_raw = [rx, ry];
+        let (dx, dy) = (alpha * rx, alpha * ry);
         q[0] -= dx;
         q[1] -= dy;
         if dx * dx + dy * dy <= eps2 {
@@ -589,8 +670,10 @@ pub(crate) enum Lk {
     NonFinite,
 }
 
-/// Track `p` (level-0 coordinates in `from`) into `to`, starting from the same position.
+/// Track `p` (level-0 coordinates in `from`) into `to`, starting from the same position, on at
+/// most `max_levels` levels of the pyramids (at least one).
 /// With `want_residual` the residual and correlation are computed at the end (else reported as 0, 1).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn track_point(
     from: &Pyramid,
     to: &Pyramid,
@@ -599,11 +682,13 @@ pub(crate) fn track_point(
     w: &mut Window,
     joint: &mut Vec<f32>,
     want_residual: bool,
+    max_levels: usize,
 ) -> Lk {
-    let n = from.n.min(to.n);
+    let n = from.n.min(to.n).min(max_levels).max(1);
     let top = n - 1;
     let scale = 1.0 / (1u32 << top) as f32;
     let mut q = [p[0] * scale, p[1] * scale];
+    w.level0 = None;
     for l in (0..n).rev() {
         if l < top {
             q = [q[0] * 2.0, q[1] * 2.0];
@@ -624,6 +709,7 @@ pub(crate) fn track_point(
             IterEnd::Outside => {}
         }
         if l == 0 {
+            w.level0 = Some(tpl);
             if !want_residual {
                 return Lk::Found {
                     pos: q,

@@ -113,12 +113,41 @@ impl Pyramid {
 
 /// `dst(x, y) = sum k(i) k(j) src(2x + i, 2y + j)`, `k = [1 4 6 4 1] / 16`, `i, j in -2..=2`.
 fn downsample(src: &Level, dst: &mut Level, tmp: &mut Vec<f32>) {
-    // Source columns -2 ..= 2 w2 are read; tmp[c] holds the vertical pass at column c - 2.
+    // Source columns -2 ..= 2 w2 + 2 are read (rounded up to whole lanes below: the padding holds
+    // them); tmp[c] holds the vertical pass at column c - 2.
     let cols = 2 * dst.w + 3;
-    tmp.resize(cols, 0.0);
+    let lanes = (2 * dst.w).div_ceil(16) * 16 + 8;
+    tmp.resize(lanes.max(cols), 0.0);
     let s = src.stride;
     for y in 0..dst.h {
         let base = src.idx(0, 2 * y) - 2; // column -2 of row 2y
+        let d = dst.idx(0, y);
+        #[cfg(target_arch = "x86_64")]
+        {
+            // The vertical pass reads `lanes` columns from column -2: within the row as long as
+            // the padding is at least that much wider than the image's half (always, as
+            // pad >= 2 and 2 w2 <= w + 1; checked).
+            if crate::simd::avx2()
+                && base + 2 * s + lanes <= src.img.len()
+                && base >= 2 * s
+                && lanes <= s
+            {
+                // SAFETY: AVX2 and FMA are present; the kernel reads `src.img[base + dy s + c]`
+                // for dy in -2..=2, c < lanes (checked above), reads and writes `tmp[..lanes]`
+                // (resized above) and writes `dst.img[d..d + dst.w]` (a row of dst).
+                unsafe {
+                    avx::downsample_row(
+                        src.img.as_ptr().add(base - 2 * s),
+                        s,
+                        lanes,
+                        tmp.as_mut_ptr(),
+                        dst.img.as_mut_ptr().add(d),
+                        dst.w,
+                    )
+                };
+                continue;
+            }
+        }
         let r = |dy: isize| {
             let start = (base as isize + dy * s as isize) as usize;
             &src.img[start..start + cols]
@@ -127,7 +156,6 @@ fn downsample(src: &Level, dst: &mut Level, tmp: &mut Vec<f32>) {
         for c in 0..cols {
             tmp[c] = r0[c] + r4[c] + 4.0 * (r1[c] + r3[c]) + 6.0 * r2[c];
         }
-        let d = dst.idx(0, y);
         let out = &mut dst.img[d..d + dst.w];
         for (x, o) in out.iter_mut().enumerate() {
             let t = &tmp[2 * x..2 * x + 5];
@@ -136,9 +164,79 @@ fn downsample(src: &Level, dst: &mut Level, tmp: &mut Vec<f32>) {
     }
 }
 
+#[cfg(target_arch = "x86_64")]
+mod avx {
+    use std::arch::x86_64::*;
+
+    /// One row of `downsample`: `src` points at column -2 of source row `2y - 2`; the vertical
+    /// 5-tap pass over `lanes` columns (a multiple of 8, at least `2 w + 8`) into `tmp`, then the
+    /// horizontal pass at every column and the even ones kept, `w` outputs into `out`.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn downsample_row(
+        src: *const f32,
+        stride: usize,
+        lanes: usize,
+        tmp: *mut f32,
+        out: *mut f32,
+        w: usize,
+    ) {
+        let (four, six, k) = (
+            _mm256_set1_ps(4.0),
+            _mm256_set1_ps(6.0),
+            _mm256_set1_ps(1.0 / 256.0),
+        );
+        let mut c = 0;
+        while c < lanes {
+            let p = src.add(c);
+            let r0 = _mm256_loadu_ps(p);
+            let r1 = _mm256_loadu_ps(p.add(stride));
+            let r2 = _mm256_loadu_ps(p.add(2 * stride));
+            let r3 = _mm256_loadu_ps(p.add(3 * stride));
+            let r4 = _mm256_loadu_ps(p.add(4 * stride));
+            let v = _mm256_fmadd_ps(
+                six,
+                r2,
+                _mm256_fmadd_ps(four, _mm256_add_ps(r1, r3), _mm256_add_ps(r0, r4)),
+            );
+            _mm256_storeu_ps(tmp.add(c), v);
+            c += 8;
+        }
+        // Horizontal pass at columns 2x .. 2x + 16, then the even lanes: 8 outputs.
+        let h = |i: usize| {
+            let t = tmp.add(i);
+            _mm256_fmadd_ps(
+                six,
+                _mm256_loadu_ps(t.add(2)),
+                _mm256_fmadd_ps(
+                    four,
+                    _mm256_add_ps(_mm256_loadu_ps(t.add(1)), _mm256_loadu_ps(t.add(3))),
+                    _mm256_add_ps(_mm256_loadu_ps(t), _mm256_loadu_ps(t.add(4))),
+                ),
+            )
+        };
+        let mut x = 0;
+        while x + 8 <= w {
+            let (a, b) = (h(2 * x), h(2 * x + 8));
+            // [a0 a2 b0 b2 | a4 a6 b4 b6] -> [a0 a2 a4 a6 b0 b2 b4 b6]
+            let e = _mm256_shuffle_ps::<0b10_00_10_00>(a, b);
+            let e = _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_castps_pd(e)));
+            _mm256_storeu_ps(out.add(x), _mm256_mul_ps(e, k));
+            x += 8;
+        }
+        while x < w {
+            let t = tmp.add(2 * x);
+            *out.add(x) =
+                (*t + *t.add(4) + 4.0 * (*t.add(1) + *t.add(3)) + 6.0 * *t.add(2)) * (1.0 / 256.0);
+            x += 1;
+        }
+    }
+}
+
 /// Scharr derivatives `[-3 0 3; -10 0 10; -3 0 3] / 32` (grey levels per pixel) of the `w x h`
 /// region of `level` whose top-left pixel is `(x0, y0)` (may start in the padding, at least one
-/// pixel inside it), written row-major into `gx` and `gy`.
+/// pixel inside it), written row-major into `gx` and `gy`. (The detector computes the same per row;
+/// this is the reference its test checks against.)
+#[cfg(test)]
 pub(crate) fn scharr(
     level: &Level,
     x0: isize,

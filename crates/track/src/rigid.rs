@@ -10,8 +10,17 @@
 //! reweighted (Tukey's biweight; saturated pixels excluded), so the part of a window that does not
 //! move with the point -- a specular highlight fixed in the image, the manipulator's edge, the
 //! table behind a thin link -- does not drag it.
+//!
+//! Cost: the template, its Scharr gradients and its statistics are those the translational pass
+//! interpolated at the finest level (still in the [`Window`]), and the first iteration, at the
+//! translational estimate and no rotation, uses the window the residual test sampled there; each
+//! further iteration samples the rotated window once (AVX2 gathers), and the passes over the window
+//! (statistics, residual, robust scale, weighted normal equations) are vector kernels in
+//! [`crate::simd`]. Nothing is allocated per feature.
 
+use crate::lk::Window;
 use crate::pyramid::Level;
+use crate::simd;
 
 /// A feature whose translational estimate moved less than this (pixels) is not refined.
 pub(crate) const STILL_PX: f32 = 0.05;
@@ -20,206 +29,145 @@ pub(crate) const RIGID_ITERATIONS: usize = 6;
 /// The refinement may move the translational estimate by at most this many pixels; more means it
 /// locked onto something else and is discarded.
 pub(crate) const RIGID_MAX_CORRECTION_PX: f32 = 1.5;
+/// Largest rotation (radians) the refinement may report between two frames; more means it locked
+/// onto something else and is discarded.
+const RIGID_MAX_TURN: f32 = 0.5;
 /// Tukey's biweight constant (95% efficiency under Gaussian noise), in units of the residual's
 /// robust scale.
 const ROBUST_C: f32 = 4.685;
+/// Median absolute deviation to standard deviation under Gaussian noise.
+const MAD_TO_SIGMA: f32 = 1.4826;
 /// Floor of the residual scale (grey levels), so a perfect match does not reject sensor noise.
 const MIN_RESIDUAL_SCALE: f32 = 1.0;
 /// Grey level at or above which a pixel is saturated.
-const SATURATED: f32 = 254.0;
+pub(crate) const SATURATED: f32 = 254.0;
 /// Stop when the update moves the window's corners by less than this (pixels).
 const EPS_PX: f32 = 0.01;
-
-#[inline]
-fn sample(l: &Level, x: f32, y: f32) -> Option<f32> {
-    let (fx, fy) = (x.floor(), y.floor());
-    let (ix, iy) = (fx as isize + l.pad as isize, fy as isize + l.pad as isize);
-    if ix < 0 || iy < 0 || ix + 1 >= l.stride as isize || iy + 1 >= l.rows as isize {
-        return None;
-    }
-    let (ax, ay) = (x - fx, y - fy);
-    let i = iy as usize * l.stride + ix as usize;
-    let d = &l.img;
-    let top = d[i] + ax * (d[i + 1] - d[i]);
-    let bot = d[i + l.stride] + ax * (d[i + l.stride + 1] - d[i + l.stride]);
-    Some(top + ay * (bot - top))
-}
+/// Least fraction of the window's pixels that must keep a weight (the rest being outliers or
+/// saturated) for the fit to be trusted.
+const MIN_INLIER_WEIGHT: f64 = 0.3;
+/// Least standard deviation (grey levels) of the template and of the sampled window: below it the
+/// gain cannot be matched.
+const MIN_SD: f32 = 1e-3;
 
 /// Scratch buffers reused across features.
 #[derive(Default, Clone)]
 pub(crate) struct RigidScratch {
-    t: Vec<f32>,
-    j: Vec<[f32; 3]>,
-    off: Vec<[f32; 2]>,
-    grid: Vec<f32>,
-    sampled: Vec<f32>,
-    weight: Vec<f32>,
-    resid: Vec<f32>,
-    absr: Vec<f32>,
+    /// Samples of the next frame under the current warp.
+    v: Vec<f32>,
+    /// Residuals (0 outside the window).
+    r: Vec<f32>,
+    /// Median keys of the absolute residuals (`simd::median_key`).
+    key: Vec<i16>,
+    /// The template's central-difference gradients.
+    gx: Vec<f32>,
+    gy: Vec<f32>,
 }
 
 /// Refine `q` (the translational estimate in `next` of the point `p` of `prev`) with a rigid warp.
-/// Returns the refined position, or `None` when the refinement is not trustworthy (then the caller
-/// keeps `q`).
+/// `w` holds the finest level's template at `p` (and, in `w.buf`, the window of `next` sampled at
+/// `q`), as `lk::track_point` leaves it. Returns the refined position, or `None` when the
+/// refinement is not trustworthy (then the caller keeps `q`).
 pub(crate) fn refine(
     prev: &Level,
     next: &Level,
     p: [f32; 2],
     q: [f32; 2],
-    half: usize,
+    w: &Window,
     s: &mut RigidScratch,
 ) -> Option<[f32; 2]> {
+    let (win, hw, wp) = w.dims();
     // Windows cut by the image edge would compare replicated border pixels: keep the
     // translational estimate there.
-    let m = half as f32 + 2.0;
+    let m = hw as f32 + 2.0;
     let inside = |l: &Level, c: [f32; 2]| {
         c[0] >= m && c[1] >= m && c[0] <= l.w as f32 - 1.0 - m && c[1] <= l.h as f32 - 1.0 - m
     };
     if !inside(prev, p) || !inside(next, q) {
         return None;
     }
-    let h = half as isize;
-    let RigidScratch {
-        t: tv,
-        j: jv,
-        off,
-        grid,
-        sampled,
-        weight,
-        resid,
-        absr,
-    } = s;
-    tv.clear();
-    jv.clear();
-    off.clear();
-    // The template and its central-difference gradients from one (2h+3)² grid of samples.
-    let side = 2 * half + 3;
-    grid.clear();
-    for dy in -(h + 1)..=(h + 1) {
-        for dx in -(h + 1)..=(h + 1) {
-            grid.push(sample(prev, p[0] + dx as f32, p[1] + dy as f32)?);
-        }
-    }
-    let (mut tm, mut n) = (0.0f64, 0.0f64);
-    for dy in -h..=h {
-        for dx in -h..=h {
-            let (x, y) = (dx as f32, dy as f32);
-            let i = (dy + h + 1) as usize * side + (dx + h + 1) as usize;
-            let v = grid[i];
-            let gx = 0.5 * (grid[i + 1] - grid[i - 1]);
-            let gy = 0.5 * (grid[i + side] - grid[i - side]);
-            tv.push(v);
-            jv.push([gx, gy, -y * gx + x * gy]);
-            off.push([x, y]);
-            tm += v as f64;
-            n += 1.0;
-        }
-    }
-    let tm = (tm / n) as f32;
-    let tsd = (tv.iter().map(|&v| ((v - tm) as f64).powi(2)).sum::<f64>() / n).sqrt() as f32;
-    if tsd < 1e-3 {
+    let tpl = w.level0()?;
+    let bufs = w.buffers();
+    let (tt, mk, sampled) = (bufs.t, bufs.m, bufs.sampled);
+    let np = win * wp;
+    // Central differences of the template's patch: the rigid fit's Jacobian. (Scharr's smoothing,
+    // right for the translational pass's step, attenuates fine texture and biases this fit a little:
+    // endpoint errors on the photograph sequence of scripts/compare_opencv.py are 1-3 % larger.)
+    s.gx.resize(np, 0.0);
+    s.gy.resize(np, 0.0);
+    simd::central_gradients(w.patch(), win, wp, &mk[..np], &mut s.gx, &mut s.gy)?;
+    let (gx, gy) = (&s.gx[..], &s.gy[..]);
+    let (tm, tsd, n) = (tpl.mean(), tpl.sd(), tpl.count());
+    // (NaN fails too.)
+    if tsd.is_nan() || tsd < MIN_SD || n < 1.0 {
         return None;
     }
+    s.v.resize(np, 0.0);
+    s.r.resize(np, 0.0);
+    // Keys are counted 16 at a time: the padding at the end counts as outside the window.
+    s.key.clear();
+    s.key.resize(np.div_ceil(16) * 16, simd::MEDIAN_KEY_OUTSIDE);
+    let sp = simd::RotSample {
+        img: &next.img,
+        stride: next.stride,
+        pad: next.pad,
+        rows: next.rows,
+        hw,
+        win,
+        wp,
+    };
     let (mut theta, mut t) = (0.0f32, q);
-    let np = tv.len();
-    sampled.clear();
-    sampled.resize(np, 0.0);
-    weight.clear();
-    weight.resize(np, 1.0);
-    resid.clear();
-    resid.resize(np, 0.0);
+    let mut scale = None;
     for iteration in 0..RIGID_ITERATIONS {
-        let (sn, cs) = theta.sin_cos();
-        let (mut im, mut ok) = (0.0f64, true);
-        for (k, o) in off.iter().enumerate() {
-            let x = t[0] + cs * o[0] - sn * o[1];
-            let y = t[1] + sn * o[0] + cs * o[1];
-            match sample(next, x, y) {
-                Some(v) => {
-                    sampled[k] = v;
-                    im += v as f64;
-                }
-                None => {
-                    ok = false;
-                    break;
-                }
-            }
-        }
-        if !ok {
+        // The first iteration is at the translational estimate without rotation: the window the
+        // residual test sampled there.
+        let v: &[f32] = if iteration == 0 {
+            &sampled[..np]
+        } else {
+            let (sn, cs) = theta.sin_cos();
+            sp.sample(t, cs, sn, &mut s.v)?;
+            &s.v
+        };
+        let [si, sii, _] = simd::window_stats(v, &tt[..np], &mk[..np], tm);
+        let mu = si / n;
+        let isd = (sii / n - mu * mu).max(0.0).sqrt();
+        if isd.is_nan() || isd < MIN_SD {
             return None;
         }
-        let im = (im / n) as f32;
-        let isd = (sampled
-            .iter()
-            .map(|&v| ((v - im) as f64).powi(2))
-            .sum::<f64>()
-            / n)
-            .sqrt() as f32;
-        if isd < 1e-3 {
-            return None;
-        }
+        let im = tm + mu;
         // Match the window's gain and bias to the template's before comparing.
         let g = tsd / isd;
-        for k in 0..tv.len() {
-            resid[k] = g * (sampled[k] - im) + tm - tv[k];
-        }
-        // Robust weights (Tukey's biweight on the residual, scale from its median absolute
-        // value): pixels that do not move with the rest of the window -- a highlight fixed in
-        // the image, the manipulator's edge, the table behind a link's outline -- stop pulling
-        // the estimate. Saturated pixels carry no information at all.
-        if iteration > 0 {
-            absr.clear();
-            absr.extend(resid.iter().map(|r| r.abs()));
-            let mid = absr.len() / 2;
-            absr.select_nth_unstable_by(mid, |x, y| x.total_cmp(y));
-            let c = ROBUST_C * (1.4826 * absr[mid]).max(MIN_RESIDUAL_SCALE);
-            for k in 0..tv.len() {
-                let u = resid[k] / c;
-                weight[k] = if u.abs() >= 1.0 {
-                    0.0
-                } else {
-                    (1.0 - u * u).powi(2)
-                };
-            }
-        }
-        for k in 0..tv.len() {
-            if tv[k] >= SATURATED || sampled[k] >= SATURATED {
-                weight[k] = 0.0;
-            }
-        }
-        // Weighted normal equations; the Hessian is symmetric (6 sums). f32 suffices for a
-        // window of a few hundred pixels of 0-255 data; the solve is in f64.
-        let (mut h00, mut h01, mut h02, mut h11, mut h12, mut h22) =
-            (0f32, 0f32, 0f32, 0f32, 0f32, 0f32);
-        let (mut b0, mut b1, mut b2, mut total) = (0f32, 0f32, 0f32, 0f32);
-        for (k, j) in jv.iter().enumerate() {
-            let w = weight[k];
-            if w == 0.0 {
-                continue;
-            }
-            total += w;
-            let (wj0, wj1, wj2) = (w * j[0], w * j[1], w * j[2]);
-            h00 += wj0 * j[0];
-            h01 += wj0 * j[1];
-            h02 += wj0 * j[2];
-            h11 += wj1 * j[1];
-            h12 += wj1 * j[2];
-            h22 += wj2 * j[2];
-            let r = resid[k];
-            b0 += wj0 * r;
-            b1 += wj1 * r;
-            b2 += wj2 * r;
-        }
-        if (total as f64) < 0.3 * n {
+        simd::rigid_residual(v, &tt[..np], &mk[..np], g, im, tm, &mut s.r, &mut s.key);
+        // Robust weights (Tukey's biweight on the residual, its scale from the median absolute
+        // residual at the translational estimate, so that the first step is robust already and
+        // the second mostly only confirms it): pixels that do not move with the rest of the window
+        // -- a highlight fixed in the image, the manipulator's edge, the table behind a link's
+        // outline -- stop pulling the estimate. Saturated pixels carry no information at all.
+        let c = *scale.get_or_insert_with(|| {
+            let med = simd::median_of_keys(&s.key, (n as usize) / 2);
+            ROBUST_C * (MAD_TO_SIGMA * med).max(MIN_RESIDUAL_SCALE)
+        });
+        let inv_c = Some(1.0 / c);
+        let sums = simd::rigid_normal(
+            &gx[..np],
+            &gy[..np],
+            &s.r,
+            &tt[..np],
+            v,
+            &mk[..np],
+            (win, hw, wp),
+            inv_c,
+            SATURATED,
+        );
+        let [h00, h01, h02, h11, h12, h22, b0, b1, b2, total] = sums.map(|x| x as f64);
+        if total < MIN_INLIER_WEIGHT * n as f64 {
             return None;
         }
-        let hm = [
-            [h00 as f64, h01 as f64, h02 as f64],
-            [h01 as f64, h11 as f64, h12 as f64],
-            [h02 as f64, h12 as f64, h22 as f64],
-        ];
-        let b = [b0 as f64, b1 as f64, b2 as f64];
+        // The normal equations are summed in f32 (a window of a few hundred pixels of 0-255 data)
+        // and solved in f64.
+        let hm = [[h00, h01, h02], [h01, h11, h12], [h02, h12, h22]];
         let hinv = invert3(hm)?;
+        let b = [b0, b1, b2];
         let d = [
             (hinv[0][0] * b[0] + hinv[0][1] * b[1] + hinv[0][2] * b[2]) as f32,
             (hinv[1][0] * b[0] + hinv[1][1] * b[1] + hinv[1][2] * b[2]) as f32,
@@ -235,13 +183,12 @@ pub(crate) fn refine(
             t[0] - (cs * d[0] - sn * d[1]),
             t[1] - (sn * d[0] + cs * d[1]),
         ];
-        if iteration > 0 && (d[0] * d[0] + d[1] * d[1]).sqrt() + d[2].abs() * half as f32 <= EPS_PX
-        {
+        if iteration > 0 && (d[0] * d[0] + d[1] * d[1]).sqrt() + d[2].abs() * hw as f32 <= EPS_PX {
             break;
         }
     }
     let moved = ((t[0] - q[0]).powi(2) + (t[1] - q[1]).powi(2)).sqrt();
-    (moved <= RIGID_MAX_CORRECTION_PX && theta.abs() < 0.5).then_some(t)
+    (moved <= RIGID_MAX_CORRECTION_PX && theta.abs() < RIGID_MAX_TURN).then_some(t)
 }
 
 fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {

@@ -28,7 +28,8 @@ impl Tracker {
                 )));
             }
         }
-        let mut t = Tracker::new(params, first_frame)?;
+        // No detection: the given points replace it.
+        let mut t = Tracker::start(params, first_frame, false)?;
         t.record.points.clear();
         t.ids.clear();
         t.pos.clear();

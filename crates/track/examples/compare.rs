@@ -1,0 +1,337 @@
+//! Our side of `scripts/compare_opencv.py`: simulated sequences and their ground truth, and our
+//! tracker and detector timed on frames and points the script gives (the script runs OpenCV on the
+//! same ones and compares both against the truth).
+//!
+//! ```text
+//! compare sim    --object NAME --seed N --out DIR          frames (RGB PNG) + truth.json
+//! compare truth  --truth DIR/truth.json --points P.json --out T.json
+//! compare track  --frames DIR --points P.json --out R.json [--threads N] [--reps N] [--config C]
+//! compare pairs  --frames DIR --truth T.json --out R.json [--threads N]
+//! compare detect --frames DIR --out R.json [--reps N] [--threads N]
+//! ```
+//!
+//! Points files are JSON arrays of `[x, y]`. A truth file (`truth`) gives, for every point and
+//! frame, `[x, y, visible]`: where the surface under the point in frame 0 is, and whether it is seen
+//! there (not covered by the manipulator or another link). `track` tracks the points through all
+//! the frames (frames are decoded before timing; the time of a frame is that of
+//! `Tracker::step`, pyramid included); `pairs` tracks the truth positions of every frame one step
+//! to the next frame (one-step accuracy without accumulated drift); `detect` times
+//! `detect_features` on the first frame.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use articulate_track::{detect_features, FolderSource, GrayImage, Status, Tracker, TrackerParams};
+use serde::Serialize;
+
+type Res<T> = Result<T, String>;
+
+/// CPU time of the calling thread, seconds: unlike wall time, it does not count the time other
+/// processes on the machine take the core away (what a shared two-core machine does all the time).
+fn thread_cpu() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes one timespec, which `ts` is.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return f64::NAN;
+    }
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+fn usage() -> String {
+    "usage: compare sim|truth|track|pairs|detect [options] (see the source)".into()
+}
+
+/// `--name value` options.
+struct Opts(Vec<String>);
+
+impl Opts {
+    fn get(&self, name: &str) -> Option<&str> {
+        let i = self.0.iter().position(|a| a == name)?;
+        self.0.get(i + 1).map(|s| s.as_str())
+    }
+    fn req(&self, name: &str) -> Res<&str> {
+        self.get(name)
+            .ok_or_else(|| format!("missing {name}; {}", usage()))
+    }
+    fn num<T: std::str::FromStr>(&self, name: &str, default: T) -> Res<T> {
+        match self.get(name) {
+            None => Ok(default),
+            Some(v) => v
+                .parse()
+                .map_err(|_| format!("{name} {v:?} is not a number")),
+        }
+    }
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: &str) -> Res<T> {
+    let bytes = std::fs::read(path).map_err(|e| format!("{path}: {e}"))?;
+    serde_json::from_slice(&bytes).map_err(|e| format!("{path}: {e}"))
+}
+
+fn write_json<T: Serialize>(path: &str, v: &T) -> Res<()> {
+    let bytes = serde_json::to_vec(v).map_err(|e| format!("{path}: {e}"))?;
+    std::fs::write(path, bytes).map_err(|e| format!("{path}: {e}"))
+}
+
+fn load_frames(dir: &str) -> Res<Vec<GrayImage>> {
+    let src = FolderSource::open(dir).map_err(|e| e.to_string())?;
+    let frames: Vec<GrayImage> = src.collect::<Result<_, _>>().map_err(|e| e.to_string())?;
+    if frames.len() < 2 {
+        return Err(format!("{dir}: fewer than two frames"));
+    }
+    Ok(frames)
+}
+
+/// A rayon pool of `threads` threads (0: rayon's default).
+fn pool(threads: usize) -> Res<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| e.to_string())
+}
+
+/// The tracker's parameters: `default`, or `opencv` (the work OpenCV's calcOpticalFlowPyrLK does:
+/// no forward-backward check, no rigid refinement; the residual and correlation tests stay, they
+/// cost one pass over the window), `nofb`, `norigid`.
+fn config(name: &str) -> Res<TrackerParams> {
+    let d = TrackerParams::default();
+    Ok(match name {
+        "default" => d,
+        "opencv" => TrackerParams {
+            fb_threshold: None,
+            rotation_refinement: false,
+            ..d
+        },
+        "nofb" => TrackerParams {
+            fb_threshold: None,
+            ..d
+        },
+        "norigid" => TrackerParams {
+            rotation_refinement: false,
+            ..d
+        },
+        _ => {
+            return Err(format!(
+                "unknown --config {name:?} (default, opencv, nofb, norigid)"
+            ))
+        }
+    })
+}
+
+fn status_code(s: Status) -> u8 {
+    match s {
+        Status::Tracked => 0,
+        Status::OutOfView => 1,
+        Status::Diverged => 2,
+        Status::ForwardBackward => 3,
+        Status::LowTexture => 4,
+    }
+}
+
+fn sim(o: &Opts) -> Res<()> {
+    let object = o.req("--object")?;
+    let seed: u64 = o.num("--seed", 0)?;
+    let out = PathBuf::from(o.req("--out")?);
+    let spec = articulate_sim::SceneSpec::paper(object)
+        .ok_or_else(|| format!("unknown object {object:?}"))?;
+    let rec = articulate_sim::simulate(&spec, seed).map_err(|e| e.to_string())?;
+    articulate_sim::write_recording(&rec, &out).map_err(|e| e.to_string())?;
+    println!(
+        "{} frames of {object} (seed {seed}) in {}",
+        rec.frames.len(),
+        out.display()
+    );
+    Ok(())
+}
+
+fn truth(o: &Opts) -> Res<()> {
+    let gt = articulate_sim::read_truth(Path::new(o.req("--truth")?)).map_err(|e| e.to_string())?;
+    let points: Vec<[f32; 2]> = read_json(o.req("--points")?)?;
+    let (w, h) = (gt.width as f64, gt.height as f64);
+    let mut out: Vec<Vec<[f64; 3]>> = Vec::with_capacity(points.len());
+    for p in &points {
+        let p0 = [p[0] as f64, p[1] as f64];
+        let body = gt.body_at(0, p0[0], p0[1]);
+        let mut track = Vec::with_capacity(gt.frame_count);
+        for k in 0..gt.frame_count {
+            let q = gt.track_point(0, p0, k);
+            let row = match q {
+                None => [f64::NAN, f64::NAN, 0.0],
+                Some(q) => {
+                    let inside = q[0] >= 0.0 && q[1] >= 0.0 && q[0] <= w - 1.0 && q[1] <= h - 1.0;
+                    // Seen in frame k: the same surface is on top there.
+                    let seen = inside && gt.body_at(k, q[0], q[1]) == body;
+                    [q[0], q[1], if seen { 1.0 } else { 0.0 }]
+                }
+            };
+            track.push(row);
+        }
+        out.push(track);
+    }
+    write_json(o.req("--out")?, &out)
+}
+
+#[derive(Serialize)]
+struct TrackOut {
+    /// `[frame][point] = [x, y, status]` (status 0 tracked, else the reason it ended; a point that
+    /// ended keeps its last tracked position and its reason).
+    frames: Vec<Vec<[f32; 3]>>,
+    /// Per repetition, per frame after the first: seconds of `Tracker::step` (wall).
+    step_s: Vec<Vec<f64>>,
+    /// The same, CPU time of the calling thread (meaningful with one thread).
+    step_cpu_s: Vec<Vec<f64>>,
+    threads: usize,
+}
+
+fn track(o: &Opts) -> Res<()> {
+    let frames = load_frames(o.req("--frames")?)?;
+    let points: Vec<[f32; 2]> = read_json(o.req("--points")?)?;
+    let threads: usize = o.num("--threads", 1)?;
+    let reps: usize = o.num("--reps", 1)?.max(1);
+    let pool = pool(threads)?;
+    let params = config(o.get("--config").unwrap_or("default"))?;
+    let mut out = TrackOut {
+        frames: Vec::new(),
+        step_s: Vec::new(),
+        step_cpu_s: Vec::new(),
+        threads: pool.current_num_threads(),
+    };
+    for rep in 0..reps {
+        let mut times = Vec::with_capacity(frames.len());
+        let mut cpu = Vec::with_capacity(frames.len());
+        let mut state: Vec<[f32; 3]> = points.iter().map(|p| [p[0], p[1], 0.0]).collect();
+        let mut record = vec![state.clone()];
+        pool.install(|| -> Res<()> {
+            let mut t = Tracker::with_points(params.clone(), &frames[0], &points)
+                .map_err(|e| e.to_string())?;
+            for f in &frames[1..] {
+                let (t0, c0) = (Instant::now(), thread_cpu());
+                let rec = t.step(f).map_err(|e| e.to_string())?;
+                cpu.push(thread_cpu() - c0);
+                times.push(t0.elapsed().as_secs_f64());
+                if rep == 0 {
+                    for p in &rec.points {
+                        if let Some(s) = state.get_mut(p.id as usize) {
+                            *s = [p.x, p.y, status_code(p.status) as f32];
+                        }
+                    }
+                    record.push(state.clone());
+                }
+            }
+            Ok(())
+        })?;
+        if rep == 0 {
+            out.frames = record;
+        }
+        out.step_s.push(times);
+        out.step_cpu_s.push(cpu);
+    }
+    write_json(o.req("--out")?, &out)
+}
+
+#[derive(Serialize)]
+struct PairsOut {
+    /// `[frame k >= 1][point] = [x, y, status]`: the point tracked from its truth position in frame
+    /// `k - 1` (status 5: not tracked, as it is not seen in frame k - 1).
+    frames: Vec<Vec<[f32; 3]>>,
+}
+
+fn pairs(o: &Opts) -> Res<()> {
+    let frames = load_frames(o.req("--frames")?)?;
+    let gt: Vec<Vec<[f64; 3]>> = read_json(o.req("--truth")?)?;
+    let threads: usize = o.num("--threads", 1)?;
+    let pool = pool(threads)?;
+    let params = TrackerParams::default();
+    let (w, h) = (frames[0].width() as f64, frames[0].height() as f64);
+    let mut out = PairsOut { frames: Vec::new() };
+    for k in 1..frames.len() {
+        // The points seen in frame k - 1, at their true positions.
+        let idx: Vec<usize> = (0..gt.len())
+            .filter(|&i| {
+                gt[i].get(k - 1).is_some_and(|r| {
+                    r[2] > 0.5 && r[0] >= 0.0 && r[1] >= 0.0 && r[0] <= w - 1.0 && r[1] <= h - 1.0
+                })
+            })
+            .collect();
+        let seeds: Vec<[f32; 2]> = idx
+            .iter()
+            .map(|&i| [gt[i][k - 1][0] as f32, gt[i][k - 1][1] as f32])
+            .collect();
+        let mut row = vec![[f32::NAN, f32::NAN, 5.0]; gt.len()];
+        if !seeds.is_empty() {
+            pool.install(|| -> Res<()> {
+                let mut t = Tracker::with_points(params.clone(), &frames[k - 1], &seeds)
+                    .map_err(|e| e.to_string())?;
+                let rec = t.step(&frames[k]).map_err(|e| e.to_string())?;
+                for p in &rec.points {
+                    if let Some(&i) = idx.get(p.id as usize) {
+                        row[i] = [p.x, p.y, status_code(p.status) as f32];
+                    }
+                }
+                Ok(())
+            })?;
+        }
+        out.frames.push(row);
+    }
+    write_json(o.req("--out")?, &out)
+}
+
+#[derive(Serialize)]
+struct DetectOut {
+    points: Vec<[f32; 2]>,
+    /// Seconds of each `detect_features` call (wall).
+    detect_s: Vec<f64>,
+    /// The same, CPU time of the calling thread.
+    detect_cpu_s: Vec<f64>,
+    threads: usize,
+}
+
+fn detect(o: &Opts) -> Res<()> {
+    let frames = load_frames(o.req("--frames")?)?;
+    let reps: usize = o.num("--reps", 10)?.max(1);
+    let threads: usize = o.num("--threads", 1)?;
+    let pool = pool(threads)?;
+    let params = TrackerParams::default();
+    let mut out = DetectOut {
+        points: Vec::new(),
+        detect_s: Vec::new(),
+        detect_cpu_s: Vec::new(),
+        threads: pool.current_num_threads(),
+    };
+    pool.install(|| -> Res<()> {
+        for _ in 0..reps {
+            let (t0, c0) = (Instant::now(), thread_cpu());
+            let pts = detect_features(&frames[0], &params).map_err(|e| e.to_string())?;
+            out.detect_cpu_s.push(thread_cpu() - c0);
+            out.detect_s.push(t0.elapsed().as_secs_f64());
+            out.points = pts;
+        }
+        Ok(())
+    })?;
+    write_json(o.req("--out")?, &out)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let Some(cmd) = args.first().cloned() else {
+        eprintln!("{}", usage());
+        std::process::exit(2);
+    };
+    let o = Opts(args[1..].to_vec());
+    let r = match cmd.as_str() {
+        "sim" => sim(&o),
+        "truth" => truth(&o),
+        "track" => track(&o),
+        "pairs" => pairs(&o),
+        "detect" => detect(&o),
+        _ => Err(usage()),
+    };
+    if let Err(e) = r {
+        eprintln!("compare: {e}");
+        std::process::exit(1);
+    }
+}
