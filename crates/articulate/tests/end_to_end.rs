@@ -81,5 +81,5 @@ fn stapler() {
 
 #[test]
 fn toy() {
-    object("toy", 2);
+    object("toy", 3);
 }
