@@ -201,8 +201,18 @@ fn write_model_files(
 fn summary_lines(out: &pipeline::PipelineOutput) -> String {
     let mut s = String::new();
     let js = &out.joints;
+    let focus = if out.focus.added > 0 {
+        format!(
+            " ({} in the scene, {} more where {} of them moved)",
+            out.track_summary.features_detected - out.focus.added,
+            out.focus.added,
+            out.focus.moved
+        )
+    } else {
+        String::new()
+    };
     s += &format!(
-        "features: {} detected, {} tracked through all {} frames, {} in bodies, {} discarded as noise\n",
+        "features: {} detected{focus}, {} tracked through all {} frames, {} in bodies, {} discarded as noise\n",
         out.track_summary.features_detected,
         js.bodies.graph.features.len(),
         js.bodies.graph.frames,
