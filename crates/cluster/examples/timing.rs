@@ -18,7 +18,7 @@ fn best_of(reps: usize, mut f: impl FnMut()) -> Duration {
 }
 
 fn main() {
-    eprintln!("features bodies noise   edges  cuts  parallel  sequential");
+    eprintln!("features bodies noise   edges  cuts  parallel  sequential  low-degree (cuts)");
     for n in [250u32, 500, 1000, 5000] {
         for (k, noise) in [(2u32, 0.1), (3, 0.15), (5, 0.2)] {
             let p = planted_partition(n, k, 0.5, noise, 42 + n as u64 + k as u64);
@@ -36,12 +36,23 @@ fn main() {
             let ts = best_of(reps, || {
                 hcs(p.n, &p.edges, &seq).unwrap();
             });
+            let low = HcsParams {
+                low_degree_removal: true,
+                ..HcsParams::default()
+            };
+            let cl = hcs(p.n, &p.edges, &low).unwrap();
+            assert_eq!(cl.clusters, p.bodies, "low-degree, n {n} k {k}");
+            let tl = best_of(reps, || {
+                hcs(p.n, &p.edges, &low).unwrap();
+            });
             eprintln!(
-                "{n:8} {k:6} {noise:5.2} {:7} {:5} {:9.2?} {:11.2?}",
+                "{n:8} {k:6} {noise:5.2} {:7} {:5} {:9.2?} {:11.2?} {:11.2?} ({})",
                 p.edges.len(),
                 c.min_cut_calls,
                 tp,
-                ts
+                ts,
+                tl,
+                cl.min_cut_calls
             );
         }
     }

@@ -514,9 +514,43 @@ fn core_phase(
             return None;
         }
         if ctx.low_degree && (0..n).any(|v| alive[v] && 2 * d[v] <= ctx.kmin as u64) {
-            // Let a fresh step do the removal.
-            children.extend(sub.split_by_class(&alive_class(&alive), ctx.kmin));
-            return None;
+            // Drop the low-degree vertices here, cascading, when they are all periphery: the
+            // blocks and their cuts stay valid, and the phase goes on (handing the whole rest to
+            // a fresh step instead rebuilt it, and redid every block's cut, once per peeled
+            // noise vertex). Only when a block vertex would go does a fresh step redo the phase.
+            let low = |x: u64| 2 * x <= ctx.kmin as u64;
+            let mut dd = d.clone();
+            let mut gone = vec![false; n];
+            let mut stack: Vec<usize> = (0..n).filter(|&v| alive[v] && low(d[v])).collect();
+            for &v in &stack {
+                gone[v] = true;
+            }
+            let mut removed = Vec::new();
+            while let Some(v) = stack.pop() {
+                removed.push(v);
+                for i in g.range(v) {
+                    let u = g.target(i);
+                    if alive[u] && !gone[u] {
+                        dd[u] -= g.weight(i);
+                        if low(dd[u]) {
+                            gone[u] = true;
+                            stack.push(u);
+                        }
+                    }
+                }
+            }
+            if removed.iter().any(|&v| block_of[v] != NONE) {
+                children.extend(sub.split_by_class(&alive_class(&alive), ctx.kmin));
+                return None;
+            }
+            for &v in &removed {
+                alive[v] = false;
+            }
+            d = dd;
+            n_alive -= removed.len();
+            // What is left may now be in pieces; a minimum cut of weight 0 below separates
+            // them like any other cut.
+            continue;
         }
         if periphery.is_empty() {
             // Only one block can be left (blocks touch only through the periphery and the remaining
