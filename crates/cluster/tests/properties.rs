@@ -514,3 +514,87 @@ proptest! {
         prop_assert!(list.ids.windows(2).all(|w| w[0] < w[1]));
     }
 }
+
+/// Textbook HCS (Hartuv & Shamir 2000) on the reference Stoer–Wagner cut: split every connected
+/// subgraph of 4 or more vertices at a global minimum cut until its edge connectivity exceeds n/2.
+fn textbook_hcs(vertices: Vec<u32>, edges: &[[u32; 2]], clusters: &mut Vec<Vec<u32>>) {
+    // Connected components of the induced subgraph.
+    let mut index = std::collections::BTreeMap::new();
+    for (i, &v) in vertices.iter().enumerate() {
+        index.insert(v, i);
+    }
+    let local: Vec<(u32, u32, u32)> = edges
+        .iter()
+        .filter_map(|e| Some((*index.get(&e[0])? as u32, *index.get(&e[1])? as u32, 1)))
+        .collect();
+    let n = vertices.len();
+    let mut comp = vec![usize::MAX; n];
+    let mut adj = vec![Vec::new(); n];
+    for &(a, b, _) in &local {
+        adj[a as usize].push(b as usize);
+        adj[b as usize].push(a as usize);
+    }
+    let mut parts = Vec::new();
+    for s in 0..n {
+        if comp[s] != usize::MAX {
+            continue;
+        }
+        let id = parts.len();
+        let mut part = vec![s];
+        comp[s] = id;
+        let mut i = 0;
+        while i < part.len() {
+            for &u in &adj[part[i]] {
+                if comp[u] == usize::MAX {
+                    comp[u] = id;
+                    part.push(u);
+                }
+            }
+            i += 1;
+        }
+        parts.push(part);
+    }
+    if parts.len() > 1 {
+        for p in parts {
+            textbook_hcs(p.iter().map(|&i| vertices[i]).collect(), edges, clusters);
+        }
+        return;
+    }
+    if n < 4 {
+        return;
+    }
+    let cut = stoer_wagner_reference(n as u32, &local).unwrap();
+    if 2 * cut.weight > n as u64 {
+        let mut c = vertices;
+        c.sort_unstable();
+        clusters.push(c);
+        return;
+    }
+    let side: std::collections::BTreeSet<u32> = cut.side.iter().copied().collect();
+    let (a, b): (Vec<u32>, Vec<u32>) = (0..n as u32).partition(|i| side.contains(i));
+    textbook_hcs(a.iter().map(|&i| vertices[i as usize]).collect(), edges, clusters);
+    textbook_hcs(b.iter().map(|&i| vertices[i as usize]).collect(), edges, clusters);
+}
+
+/// On distance-graph-shaped graphs (about 0.5 cross edges per vertex) our HCS, with its core
+/// phase and degree tests, gives the clusters of the textbook recursion. Where a graph has several
+/// minimum cuts the two may split in a different order and end with different (each highly
+/// connected) clusters: with 1 cross edge per vertex, seed 3 at 120 vertices, each keeps a
+/// different two of the three planted bodies.
+#[test]
+fn exact_hcs_equals_the_textbook_recursion() {
+    for (n, k, cross, noise, seed) in [
+        (60u32, 2u32, 0.5, 0.1, 1u64),
+        (90, 3, 0.5, 0.15, 2),
+        (120, 3, 0.5, 0.2, 3),
+        (150, 4, 0.5, 0.2, 4),
+        (200, 5, 0.5, 0.2, 5),
+    ] {
+        let p = articulate_cluster::testing::planted_partition(n, k, cross, noise, seed);
+        let mut want = Vec::new();
+        textbook_hcs((0..p.n).collect(), &p.edges, &mut want);
+        want.sort_by(|a, b| b.len().cmp(&a.len()).then(a[0].cmp(&b[0])));
+        let got = hcs(p.n, &p.edges, &HcsParams::default()).unwrap();
+        assert_eq!(got.clusters, want, "n {n} k {k} cross {cross} noise {noise}");
+    }
+}
