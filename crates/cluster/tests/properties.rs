@@ -572,8 +572,16 @@ fn textbook_hcs(vertices: Vec<u32>, edges: &[[u32; 2]], clusters: &mut Vec<Vec<u
     }
     let side: std::collections::BTreeSet<u32> = cut.side.iter().copied().collect();
     let (a, b): (Vec<u32>, Vec<u32>) = (0..n as u32).partition(|i| side.contains(i));
-    textbook_hcs(a.iter().map(|&i| vertices[i as usize]).collect(), edges, clusters);
-    textbook_hcs(b.iter().map(|&i| vertices[i as usize]).collect(), edges, clusters);
+    textbook_hcs(
+        a.iter().map(|&i| vertices[i as usize]).collect(),
+        edges,
+        clusters,
+    );
+    textbook_hcs(
+        b.iter().map(|&i| vertices[i as usize]).collect(),
+        edges,
+        clusters,
+    );
 }
 
 /// On distance-graph-shaped graphs (about 0.5 cross edges per vertex) our HCS, with its core
@@ -595,6 +603,9 @@ fn exact_hcs_equals_the_textbook_recursion() {
         textbook_hcs((0..p.n).collect(), &p.edges, &mut want);
         want.sort_by(|a, b| b.len().cmp(&a.len()).then(a[0].cmp(&b[0])));
         let got = hcs(p.n, &p.edges, &HcsParams::default()).unwrap();
-        assert_eq!(got.clusters, want, "n {n} k {k} cross {cross} noise {noise}");
+        assert_eq!(
+            got.clusters, want,
+            "n {n} k {k} cross {cross} noise {noise}"
+        );
     }
 }
