@@ -589,7 +589,7 @@ mod tests {
             || {
                 calls += 1;
                 let n = if calls == 1 { 8 } else { 6 };
-                Ok(frames[..n].to_vec().into_iter().map(Ok))
+                Ok(frames[..n].iter().cloned().map(Ok))
             },
             &TrackerParams::default(),
             &mut w,
