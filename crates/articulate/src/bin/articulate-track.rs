@@ -36,11 +36,84 @@ struct Args {
     /// first pass saw motion (the focus pass reads the frames twice, so stdin never has it).
     #[arg(long)]
     no_focus: bool,
+    /// Track only frames A to B-1 of the source (`A..B`, or `A..` to the end; 0-based). Frame 0
+    /// of the tracks is frame A of the source.
+    #[arg(long = "frames", value_name = "A..B", value_parser = parse_range)]
+    range: Option<FrameRange>,
     /// Print timings per step as JSON on stderr.
     #[arg(long)]
     stats: bool,
     #[command(flatten)]
     verbosity: cli::Verbosity,
+}
+
+/// A range of source frames, `start..end` (end exclusive, `None`: to the end).
+#[derive(Clone, Copy, Debug)]
+struct FrameRange {
+    start: usize,
+    end: Option<usize>,
+}
+
+fn parse_range(text: &str) -> Result<FrameRange, String> {
+    let bad = || format!("{text:?} is not a frame range A..B (or A..) with A < B");
+    let (a, b) = text.split_once("..").ok_or_else(bad)?;
+    let start: usize = a.trim().parse().map_err(|_| bad())?;
+    let end = match b.trim() {
+        "" => None,
+        b => Some(b.parse::<usize>().map_err(|_| bad())?),
+    };
+    if end.is_some_and(|e| e <= start) {
+        return Err(bad());
+    }
+    Ok(FrameRange { start, end })
+}
+
+/// The frames of a source within a range: the frames before it are read and dropped (a stream
+/// cannot seek), the ones after it are not read.
+struct Ranged {
+    source: Source,
+    skip: usize,
+    left: Option<usize>,
+}
+
+impl Ranged {
+    fn new(source: Source, range: Option<FrameRange>) -> Ranged {
+        let r = range.unwrap_or(FrameRange {
+            start: 0,
+            end: None,
+        });
+        Ranged {
+            source,
+            skip: r.start,
+            left: r.end.map(|e| e - r.start),
+        }
+    }
+    fn len(&self) -> Option<usize> {
+        self.source.len().map(|n| {
+            let n = n.saturating_sub(self.skip);
+            self.left.map_or(n, |l| n.min(l))
+        })
+    }
+}
+
+impl Iterator for Ranged {
+    type Item = Result<GrayImage, TrackError>;
+    fn next(&mut self) -> Option<Self::Item> {
+        while self.skip > 0 {
+            self.skip -= 1;
+            if let Err(e) = self.source.next()? {
+                return Some(Err(e));
+            }
+        }
+        match &mut self.left {
+            Some(0) => None,
+            Some(n) => {
+                *n -= 1;
+                self.source.next()
+            }
+            None => self.source.next(),
+        }
+    }
 }
 
 const EXAMPLES: &str = "Examples:
@@ -108,10 +181,12 @@ fn open_source(frames: &str) -> Result<(Source, u32, u32), CliError> {
 /// Track `source` into a tracks stream on `w` (reopening `frames` for the focus pass); a failure
 /// to write names the output (a closed pipe is success, see `cli`), any other failure is the
 /// input's.
+#[allow(clippy::too_many_arguments)]
 fn track_into<W: Write>(
     w: W,
-    source: Source,
+    source: Ranged,
     frames: &str,
+    range: Option<FrameRange>,
     params: &TrackerParams,
     header: &articulate_traj::TrackHeader,
     out_name: &str,
@@ -125,7 +200,7 @@ fn track_into<W: Write>(
     let open = || match first.take() {
         Some(s) => Ok(s),
         None => open_source(frames)
-            .map(|(s, _, _)| s)
+            .map(|(s, _, _)| Ranged::new(s, range))
             .map_err(|e| TrackError::Image(e.to_string())),
     };
     let (summary, focus) =
@@ -149,6 +224,13 @@ fn run(args: Args) -> Result<(), CliError> {
         .validate()
         .map_err(|e| CliError::Usage(e.to_string()))?;
     let (source, w, h) = open_source(&args.frames)?;
+    let source = Ranged::new(source, args.range);
+    if source.len() == Some(0) {
+        return Err(CliError::Input(format!(
+            "{}: --frames selects none of its frames",
+            args.frames
+        )));
+    }
     tracing::info!(
         source = %args.frames,
         width = w,
@@ -157,7 +239,16 @@ fn run(args: Args) -> Result<(), CliError> {
         focus = params.focus.enabled,
         "tracking"
     );
-    let header = articulate_track::tracks_header(w, h, &args.frames, &params);
+    let source_name = match args.range {
+        Some(r) => format!(
+            "{} [frames {}..{}]",
+            args.frames,
+            r.start,
+            r.end.map_or(String::new(), |e| e.to_string())
+        ),
+        None => args.frames.clone(),
+    };
+    let header = articulate_track::tracks_header(w, h, &source_name, &params);
     let out_name = args
         .output
         .as_ref()
@@ -169,6 +260,7 @@ fn run(args: Args) -> Result<(), CliError> {
                 file,
                 source,
                 &args.frames,
+                args.range,
                 &params,
                 &header,
                 &out_name,
@@ -186,6 +278,7 @@ fn run(args: Args) -> Result<(), CliError> {
                 io::BufWriter::new(stdout.lock()),
                 source,
                 &args.frames,
+                args.range,
                 &params,
                 &header,
                 &out_name,

@@ -1,0 +1,84 @@
+//! `articulate-track --frames A..B`: only that range of the source is tracked, from both passes of
+//! the focus pass, and a range that selects nothing or is malformed is refused.
+
+mod common;
+
+use common::{run, scissors_frames, temp_dir};
+
+#[test]
+fn a_frame_range_tracks_only_those_frames() {
+    let frames = scissors_frames();
+    let dir = temp_dir("frame-range");
+    let out = dir.join("range.tracks");
+    let o = run(
+        "articulate-track",
+        &[
+            frames.to_str().unwrap(),
+            "--frames",
+            "10..40",
+            "-o",
+            out.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bytes = std::fs::read(&out).unwrap();
+    let read = articulate_traj::read_tracks(&mut &bytes[..], "range.tracks").unwrap();
+    assert!(!read.truncated);
+    assert_eq!(read.tracks.frames, 30);
+    assert!(read.tracks.header.source.ends_with("[frames 10..40]"));
+    // The tracks start at frame 10 of the source: the range's first frame is the whole
+    // source's tenth, so the features detected there are those a tracker sees at frame 10.
+    let whole = dir.join("whole.tracks");
+    let o = run(
+        "articulate-track",
+        &[
+            frames.to_str().unwrap(),
+            "--frames",
+            "10..",
+            "-o",
+            whole.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(o.status.success());
+    let bytes = std::fs::read(&whole).unwrap();
+    let to_end = articulate_traj::read_tracks(&mut &bytes[..], "whole.tracks").unwrap();
+    assert_eq!(to_end.tracks.frames, 50);
+    let first = |t: &articulate_traj::TrackSet| -> Vec<[f32; 2]> {
+        t.tracks
+            .iter()
+            .filter(|t| t.first_frame == 0)
+            .take(20)
+            .map(|t| t.positions[0])
+            .collect()
+    };
+    assert_eq!(first(&read.tracks), first(&to_end.tracks));
+}
+
+#[test]
+fn bad_frame_ranges_are_refused() {
+    let frames = scissors_frames();
+    let dir = temp_dir("frame-range-bad");
+    let out = dir.join("x.tracks");
+    for (range, code) in [("40..10", 2), ("ten..20", 2), ("5", 2), ("100..", 1)] {
+        let o = run(
+            "articulate-track",
+            &[
+                frames.to_str().unwrap(),
+                "--frames",
+                range,
+                "-o",
+                out.to_str().unwrap(),
+            ],
+            None,
+        );
+        assert_eq!(
+            o.status.code(),
+            Some(code),
+            "{range}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(!out.exists(), "{range}: an output was written");
+    }
+}
