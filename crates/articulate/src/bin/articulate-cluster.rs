@@ -30,6 +30,10 @@ struct Args {
     /// Smallest cluster kept (the paper discards 3 or fewer features).
     #[arg(long, default_value_t = HcsParams::default().min_body_features)]
     min_size: u32,
+    /// Also write the bodies as CSV for spreadsheets and numpy: `feature,body,x,y`, one row per
+    /// feature of the graph, `body` -1 for noise, (x, y) its frame-0 position in pixels.
+    #[arg(long, value_name = "PATH", conflicts_with = "edge_list")]
+    csv: Option<PathBuf>,
     /// Print timings as JSON on stderr.
     #[arg(long)]
     stats: bool,
@@ -39,6 +43,7 @@ struct Args {
 
 const EXAMPLES: &str = "Examples:
   articulate-graph scissors.tracks | articulate-cluster -o scissors.bodies
+  articulate-cluster scissors.graph -o scissors.bodies --csv bodies.csv
   articulate-cluster --edge-list graph.txt";
 
 fn run(args: Args) -> Result<(), CliError> {
@@ -79,6 +84,19 @@ fn run(args: Args) -> Result<(), CliError> {
         seconds = cluster_s,
         "clustered"
     );
+    if let Some(path) = &args.csv {
+        let body_of = bodies.body_of_vertex();
+        articulate_format::write_atomic(path, |w| {
+            writeln!(w, "feature,body,x,y")?;
+            for (v, f) in bodies.graph.features.iter().enumerate() {
+                let body = body_of[v].map_or(-1, |b| b as i64);
+                let p = f.positions.first().copied().unwrap_or([f32::NAN; 2]);
+                writeln!(w, "{},{},{},{}", f.id, body, p[0], p[1])?;
+            }
+            Ok(())
+        })
+        .map_err(|e| CliError::io(&path.display().to_string(), e))?;
+    }
     cli::write_payload(&Output::from_arg(args.output.as_deref()), &bodies)?;
     if args.stats {
         cli::print_stats(
