@@ -332,20 +332,9 @@ mod tests {
                 }
             }
         }
-        let g = DistanceGraph {
-            width: 64,
-            height: 48,
-            frames: frames as u32,
-            features,
-            edges,
-            tolerance: Tolerance {
-                tolerance_px: 1.0,
-                jitter_px: 0.1,
-                neighbour_range_px: 0.2,
-                method: "fixed".into(),
-            },
-            dropped_features: 0,
-        };
+        let mut g = graph(features.len() as u32, edges);
+        g.frames = frames as u32;
+        g.features = features;
         let params = HcsParams {
             rigid_cleanup: false,
             ..HcsParams::default()

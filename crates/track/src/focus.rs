@@ -26,14 +26,14 @@
 //! holds the whole first pass.
 
 use std::io::Write;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use articulate_traj::{FrameRecord, Status, TrackStreamWriter};
 use serde::{Deserialize, Serialize};
 
 use crate::{
-    detect_features, track_frames, FrameStats, GrayImage, Spread, TrackError, TrackSummary,
-    Tracker, TrackerParams,
+    detect_features, read_first, run_pass, track_frames, FrameStats, GrayImage, Spread, TrackError,
+    TrackSummary, Tracker, TrackerParams,
 };
 
 /// Parameters of the focus pass ([`TrackerParams::focus`]).
@@ -319,25 +319,6 @@ fn add_summary(a: &mut TrackSummary, b: &TrackSummary) {
     a.timings.add(&b.timings);
 }
 
-/// Write one frame's record, add the time to `write`, and report the frame to `stats`.
-fn emit_frame<W: Write>(
-    writer: &mut TrackStreamWriter<W>,
-    record: &FrameRecord,
-    mut frame: FrameStats,
-    write: &mut Duration,
-    stats: &mut Option<&mut dyn FnMut(&FrameStats)>,
-) -> Result<(), TrackError> {
-    let t = Instant::now();
-    writer.frame(record)?;
-    let dt = t.elapsed();
-    *write += dt;
-    if let Some(f) = stats.as_mut() {
-        frame.timings.write = dt;
-        f(&frame);
-    }
-    Ok(())
-}
-
 /// [`track_frames`] with the focus pass when [`TrackerParams::focus`] is enabled (see the module
 /// docs): `open` gives the frame source, and is called twice when the first pass saw motion.
 /// Without the focus pass this is exactly [`track_frames`] on `open()`.
@@ -360,42 +341,24 @@ where
         return Ok((s, FocusSummary::default()));
     }
     params.focus.validate()?;
-    // Pass 1: the scene's features, records kept.
+    // Pass 1: the scene's features, surveying the motion as the frames go by.
     let mut frames = open()?.into_iter();
-    let t0 = Instant::now();
-    let first = frames.next().ok_or_else(|| TrackError::NoFrames {
-        name: "the frame source".into(),
-    })??;
-    let mut decode = t0.elapsed();
+    let (first, decode) = read_first(&mut frames, "the frame source")?;
     let mut tracker = Tracker::new(params.clone(), &first)?;
-    let mut write = Duration::ZERO;
     let existing: Vec<[f32; 2]> = tracker.record().points.iter().map(|p| [p.x, p.y]).collect();
     let mut survey = MotionSurvey::first(tracker.record());
-    emit_frame(
+    let first_pass = run_pass(
+        &mut tracker,
+        decode,
+        frames,
+        0,
         writer,
-        tracker.record(),
-        *tracker.last_stats(),
-        &mut write,
         &mut stats,
+        &mut |r| survey.observe(r),
     )?;
-    let mut frames_seen = 1usize;
-    for frame in frames {
-        let t = Instant::now();
-        let frame = frame?;
-        decode += t.elapsed();
-        tracker.step(&frame)?;
-        survey.observe(tracker.record());
-        emit_frame(
-            writer,
-            tracker.record(),
-            *tracker.last_stats(),
-            &mut write,
-            &mut stats,
-        )?;
-        frames_seen += 1;
-    }
     let mut summary = tracker.summary();
-    summary.timings.decode += decode;
+    summary.timings.decode += first_pass.decode;
+    summary.timings.write += first_pass.write;
     let (moved, threshold) = survey.moved(&params.focus);
     let t = Instant::now();
     let added = focus_points(&first, params, &moved, &existing)?;
@@ -407,7 +370,6 @@ where
         added: added.len() as u32,
     };
     if added.is_empty() {
-        summary.timings.write += write;
         return Ok((summary, focus));
     }
     // Pass 2: the added features, through the frames read again, written as a supplementary
@@ -419,66 +381,34 @@ where
         ..params.clone()
     };
     let mut frames = open()?.into_iter();
-    let t = Instant::now();
-    let first = frames.next().ok_or_else(|| TrackError::NoFrames {
-        name: "the frame source (read again for the focus pass)".into(),
-    })??;
-    let mut decode = t.elapsed();
+    let (first, decode) = read_first(
+        &mut frames,
+        "the frame source (read again for the focus pass)",
+    )?;
     let mut extra = Tracker::with_points(second, &first, &added)?;
     drop(first);
-    let shifted = |r: &FrameRecord| FrameRecord {
-        frame: r.frame,
-        points: r
-            .points
-            .iter()
-            .map(|p| {
-                let mut p = *p;
-                p.id += offset;
-                p
-            })
-            .collect(),
-    };
-    {
-        let t = Instant::now();
-        writer.begin_pass(offset)?;
-        write += t.elapsed();
-    }
-    emit_frame(
+    let t = Instant::now();
+    writer.begin_pass(offset)?;
+    summary.timings.write += t.elapsed();
+    let second_pass = run_pass(
+        &mut extra,
+        decode,
+        frames,
+        offset,
         writer,
-        &shifted(extra.record()),
-        *extra.last_stats(),
-        &mut write,
         &mut stats,
+        &mut |_| {},
     )?;
-    let mut k = 1;
-    for frame in frames {
-        let t = Instant::now();
-        let frame = frame?;
-        decode += t.elapsed();
-        if k >= frames_seen {
-            return Err(TrackError::Image(format!(
-                "the frame source gave more than {frames_seen} frames when read again for the focus pass"
-            )));
-        }
-        extra.step(&frame)?;
-        emit_frame(
-            writer,
-            &shifted(extra.record()),
-            *extra.last_stats(),
-            &mut write,
-            &mut stats,
-        )?;
-        k += 1;
-    }
-    if k != frames_seen {
+    if second_pass.frames != first_pass.frames {
         return Err(TrackError::Image(format!(
-            "the frame source gave {k} frames when read again for the focus pass, {frames_seen} the first time"
+            "the frame source gave {} frames when read again for the focus pass, {} the first time",
+            second_pass.frames, first_pass.frames
         )));
     }
     let mut s2 = extra.summary();
-    s2.timings.decode += decode;
+    s2.timings.decode += second_pass.decode;
+    s2.timings.write += second_pass.write;
     add_summary(&mut summary, &s2);
-    summary.timings.write += write;
     Ok((summary, focus))
 }
 

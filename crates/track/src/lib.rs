@@ -940,47 +940,113 @@ where
     W: Write,
 {
     let mut frames = source.into_iter();
-    let t0 = Instant::now();
-    let first = frames.next().ok_or_else(|| TrackError::NoFrames {
-        name: "the frame source".into(),
-    })??;
-    let mut decode = t0.elapsed();
+    let (first, decode) = read_first(&mut frames, "the frame source")?;
     let mut tracker = Tracker::new(params.clone(), &first)?;
     drop(first);
-    let mut write = Duration::ZERO;
-    let emit = |tracker: &Tracker,
-                decode: Duration,
-                write: &mut Duration,
-                stats: &mut Option<&mut dyn FnMut(&FrameStats)>,
-                writer: &mut TrackStreamWriter<W>|
-     -> Result<(), TrackError> {
+    let pass = run_pass(
+        &mut tracker,
+        decode,
+        frames,
+        0,
+        writer,
+        &mut stats,
+        &mut |_| {},
+    )?;
+    let mut summary = tracker.summary();
+    summary.timings.decode = pass.decode;
+    summary.timings.write = pass.write;
+    Ok(summary)
+}
+
+/// The first frame of a source and the time it took to read; `name` says which source in the
+/// error when there is none.
+pub(crate) fn read_first<I>(frames: &mut I, name: &str) -> Result<(GrayImage, Duration), TrackError>
+where
+    I: Iterator<Item = Result<GrayImage, TrackError>>,
+{
+    let t = Instant::now();
+    let first = frames.next().ok_or_else(|| TrackError::NoFrames {
+        name: name.to_string(),
+    })??;
+    Ok((first, t.elapsed()))
+}
+
+/// What one pass over the frames took.
+pub(crate) struct Pass {
+    /// Frames written, the first included.
+    pub frames: usize,
+    /// Reading and decoding, the first frame included.
+    pub decode: Duration,
+    /// Writing the records.
+    pub write: Duration,
+}
+
+/// One pass over a frame source: `tracker` has started on its first frame (read in
+/// `first_decode`); track every following frame of `frames`, and for every frame (the first
+/// included) show the record to `observe`, write it with its ids shifted by `id_offset`, and
+/// report it to `stats`.
+pub(crate) fn run_pass<I, W>(
+    tracker: &mut Tracker,
+    first_decode: Duration,
+    frames: I,
+    id_offset: u32,
+    writer: &mut TrackStreamWriter<W>,
+    stats: &mut Option<&mut dyn FnMut(&FrameStats)>,
+    observe: &mut dyn FnMut(&FrameRecord),
+) -> Result<Pass, TrackError>
+where
+    I: Iterator<Item = Result<GrayImage, TrackError>>,
+    W: Write,
+{
+    let mut pass = Pass {
+        frames: 0,
+        decode: Duration::ZERO,
+        write: Duration::ZERO,
+    };
+    let mut shifted = FrameRecord {
+        frame: 0,
+        points: Vec::new(),
+    };
+    let mut emit = |tracker: &Tracker, decode: Duration, pass: &mut Pass| {
+        let record = tracker.record();
+        observe(record);
         let t = Instant::now();
-        writer.frame(tracker.record())?;
+        if id_offset == 0 {
+            writer.frame(record)?;
+        } else {
+            shifted.frame = record.frame;
+            shifted.points.clear();
+            shifted
+                .points
+                .extend(record.points.iter().map(|p| TrackPoint {
+                    id: p.id + id_offset,
+                    ..*p
+                }));
+            writer.frame(&shifted)?;
+        }
         let dt = t.elapsed();
-        *write += dt;
+        pass.frames += 1;
+        pass.decode += decode;
+        pass.write += dt;
         if let Some(f) = stats.as_mut() {
             let mut s = *tracker.last_stats();
             s.timings.decode = decode;
             s.timings.write = dt;
             f(&s);
         }
-        Ok(())
+        Ok::<(), TrackError>(())
     };
-    emit(&tracker, decode, &mut write, &mut stats, writer)?;
-    let mut decode_total = decode;
+    emit(tracker, first_decode, &mut pass)?;
+    let mut frames = frames;
     loop {
         let t = Instant::now();
         let Some(frame) = frames.next() else { break };
         let frame = frame?;
-        decode = t.elapsed();
-        decode_total += decode;
+        let decode = t.elapsed();
         tracker.step(&frame)?;
-        emit(&tracker, decode, &mut write, &mut stats, writer)?;
+        emit(tracker, decode, &mut pass)?;
     }
-    let mut summary = tracker.summary();
-    summary.timings.decode = decode_total;
-    summary.timings.write = write;
-    Ok(summary)
+    Ok(pass)
 }
 
 /// Detect features in one image with `params` (as [`Tracker::new`] does), best first.

@@ -178,29 +178,26 @@ fn open_source(frames: &str) -> Result<(Source, u32, u32), CliError> {
     Ok((Source::Y4m(y), w, h))
 }
 
-/// Track `source` into a tracks stream on `w` (reopening `frames` for the focus pass); a failure
+/// Track `source` into a tracks stream on `w` (reopening `args.frames` for the focus pass); a failure
 /// to write names the output (a closed pipe is success, see `cli`), any other failure is the
 /// input's.
-#[allow(clippy::too_many_arguments)]
 fn track_into<W: Write>(
     w: W,
     source: Ranged,
-    frames: &str,
-    range: Option<FrameRange>,
+    args: &Args,
     params: &TrackerParams,
     header: &articulate_traj::TrackHeader,
     out_name: &str,
-    verbosity: &cli::Verbosity,
 ) -> Result<(W, TrackSummary, FocusSummary), CliError> {
     let problem = |p| cli::write_problem(out_name, p);
-    let mut progress = cli::TrackProgress::new(verbosity, source.len());
+    let mut progress = cli::TrackProgress::new(&args.verbosity, source.len());
     let mut on_frame = |s: &articulate_track::FrameStats| progress.frame(s);
     let mut stream = TrackStreamWriter::new(w, header).map_err(problem)?;
     let mut first = Some(source);
     let open = || match first.take() {
         Some(s) => Ok(s),
-        None => open_source(frames)
-            .map(|(s, _, _)| Ranged::new(s, range))
+        None => open_source(&args.frames)
+            .map(|(s, _, _)| Ranged::new(s, args.range))
             .map_err(|e| TrackError::Image(e.to_string())),
     };
     let (summary, focus) =
@@ -256,16 +253,7 @@ fn run(args: Args) -> Result<(), CliError> {
     let (summary, focus) = match args.output.as_deref().filter(|p| *p != Path::new("-")) {
         Some(path) => {
             let file = AtomicFile::create(path).map_err(|e| CliError::io(&out_name, e))?;
-            let (file, s, f) = track_into(
-                file,
-                source,
-                &args.frames,
-                args.range,
-                &params,
-                &header,
-                &out_name,
-                &args.verbosity,
-            )?;
+            let (file, s, f) = track_into(file, source, &args, &params, &header, &out_name)?;
             file.commit().map_err(|e| CliError::io(&out_name, e))?;
             (s, f)
         }
@@ -277,12 +265,10 @@ fn run(args: Args) -> Result<(), CliError> {
             let (mut w, s, f) = track_into(
                 io::BufWriter::new(stdout.lock()),
                 source,
-                &args.frames,
-                args.range,
+                &args,
                 &params,
                 &header,
                 &out_name,
-                &args.verbosity,
             )?;
             w.flush().map_err(|e| CliError::io(&out_name, e))?;
             (s, f)
