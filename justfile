@@ -22,7 +22,7 @@ eval-task:
 
 # Build the API docs.
 docs:
-    cargo doc --workspace --no-deps
+    RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps
 
 # Regenerate docs/cli.md from the binaries' --help (a test checks it is current).
 cli-doc:

@@ -2,7 +2,7 @@
 //! generated deterministically so every run measures the same work.
 //!
 //! Run with `cargo bench -p articulate-benches` (or `just bench`); `--features peers` adds the
-//! peers (for clustering: textbook HCS over rustworkx-core, [`rustworkx_hcs`]).
+//! peers (for clustering: textbook HCS over rustworkx-core, the `rustworkx_hcs` module).
 
 #[cfg(feature = "rustworkx")]
 pub mod rustworkx_hcs;

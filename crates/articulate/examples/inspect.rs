@@ -1,15 +1,16 @@
 //! Developer aid: where the features of a simulated trial went, link by link.
-//! `cargo run --release -p articulate --example inspect -- OBJECT SEED`
+//! `cargo run --release -p articulate --example inspect -- OBJECT_OR_FAMILY SEED`
 
 use articulate::pipeline::{self, PipelineParams};
-use articulate_sim::{Body, Scene, SceneSpec};
+use articulate_sim::{Body, Scene};
 use articulate_track::GrayImage;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let object = args.get(1).map_or("scissors", |s| s.as_str());
     let seed: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1);
-    let mut spec = SceneSpec::paper(object).expect("object");
+    // A paper object or a scene family (`articulate eval --families`).
+    let mut spec = articulate::eval::scene_spec(object).expect("object or family");
     if std::env::var("CLEAN").is_ok() {
         spec.nuisances = articulate_sim::Nuisances::none();
     }

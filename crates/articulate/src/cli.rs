@@ -194,10 +194,18 @@ pub fn print_stats(program: &str, stats: &serde_json::Value) {
 #[derive(Clone, Copy, Debug, Default, clap::Args)]
 pub struct Verbosity {
     /// More log output on stderr (-v info, -vv debug, -vvv trace); `RUST_LOG` overrides it.
-    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    // Listed last (before `--help`) in every command's help: clap would otherwise place a global
+    // option among a subcommand's own after its eighth.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true, display_order = 900)]
     pub verbose: u8,
     /// Only errors on stderr: no progress bar, no summary, no log below error.
-    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    #[arg(
+        short,
+        long,
+        global = true,
+        conflicts_with = "verbose",
+        display_order = 901
+    )]
     pub quiet: bool,
 }
 
@@ -305,4 +313,315 @@ impl Drop for TrackProgress {
     fn drop(&mut self) {
         self.bar.finish_and_clear();
     }
+}
+
+/// A range of source frames, `start..end` (end exclusive; `None`: to the end), as `--frames A..B`
+/// gives it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FrameRange {
+    /// First frame (0-based).
+    pub start: usize,
+    /// One past the last frame; `None`: to the end of the source.
+    pub end: Option<usize>,
+}
+
+impl std::fmt::Display for FrameRange {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.end {
+            Some(e) => write!(f, "{}..{e}", self.start),
+            None => write!(f, "{}..", self.start),
+        }
+    }
+}
+
+/// Parse `--frames A..B` (or `A..`; 0-based, `B` exclusive, `A < B`).
+pub fn parse_range(text: &str) -> Result<FrameRange, String> {
+    let bad = || format!("{text:?} is not a frame range A..B (or A..) with A < B");
+    let (a, b) = text.split_once("..").ok_or_else(bad)?;
+    let start: usize = a.trim().parse().map_err(|_| bad())?;
+    let end = match b.trim() {
+        "" => None,
+        b => Some(b.parse::<usize>().map_err(|_| bad())?),
+    };
+    if end.is_some_and(|e| e <= start) {
+        return Err(bad());
+    }
+    Ok(FrameRange { start, end })
+}
+
+/// Parse `--roi x,y,w,h` (non-negative integers, image pixels; `w` and `h` at least 1).
+pub fn parse_roi(text: &str) -> Result<articulate_track::Rect, String> {
+    let bad = |why: &str| {
+        format!("{text:?} is not a region of interest x,y,w,h in pixels (four whole numbers{why})")
+    };
+    let v: Vec<&str> = text.split(',').map(str::trim).collect();
+    if v.len() != 4 {
+        return Err(bad(""));
+    }
+    let mut n = [0u32; 4];
+    for (k, s) in v.iter().enumerate() {
+        n[k] = s.parse().map_err(|_| bad(""))?;
+    }
+    if n[2] == 0 || n[3] == 0 {
+        return Err(bad(", w and h at least 1: this one is empty"));
+    }
+    Ok(articulate_track::Rect::new(n[0], n[1], n[2], n[3]))
+}
+
+/// The help of `--roi`.
+pub const ROI_HELP: &str =
+    "Detect features only inside this rectangle, in image pixels: `x,y,w,h` \
+     (columns x to x+w-1, rows y to y+h-1). Tracks keep the coordinates of the whole frame, and a \
+     feature may be followed out of the rectangle";
+
+/// The help of `--mask`.
+pub const MASK_HELP: &str = "Ignore the NONZERO pixels of this mask (a grey or binary PNG of the \
+     frames' size; zero, black, pixels are used): no feature is detected on them, and a feature \
+     tracked onto one is lost (out of view) from that frame on. Paint the robot base or arm white \
+     on black";
+
+/// `--roi` and `--mask`, shared by `articulate-track` and `articulate run`.
+#[derive(Clone, Debug, Default, clap::Args)]
+pub struct DetectionArgs {
+    /// Rectangle of interest (`--roi`).
+    // A negative number reaches the parser (and its message) instead of reading as an option.
+    #[arg(
+        long,
+        value_name = "X,Y,W,H",
+        value_parser = parse_roi,
+        allow_hyphen_values = true,
+        help = ROI_HELP
+    )]
+    pub roi: Option<articulate_track::Rect>,
+    /// Mask of ignored pixels (`--mask`).
+    #[arg(long, value_name = "PNG", help = MASK_HELP)]
+    pub mask: Option<PathBuf>,
+}
+
+impl DetectionArgs {
+    /// The detection region these options give for frames of `width x height` from `frames`
+    /// (named in the message when the rectangle does not fit); reads the mask. Every failure is
+    /// an input error naming the file.
+    pub fn region(
+        &self,
+        frames: &str,
+        width: u32,
+        height: u32,
+    ) -> Result<articulate_track::DetectionRegion, CliError> {
+        let mut region = articulate_track::DetectionRegion::default();
+        if let Some(r) = self.roi {
+            region = region.with_rect(r);
+        }
+        if let Some(p) = &self.mask {
+            region = region.with_mask(articulate_track::Mask::open(p).map_err(CliError::input)?);
+        }
+        region
+            .check(width, height, frames)
+            .map_err(CliError::input)?;
+        Ok(region)
+    }
+}
+
+/// Where frames come from: a folder (or the files a pattern matches), or a y4m stream.
+pub enum FrameSource {
+    /// Image files, in natural order.
+    Files(articulate_track::FolderSource),
+    /// A YUV4MPEG2 file or stdin.
+    Y4m(articulate_track::Y4mSource<Box<dyn Read>>),
+}
+
+impl Iterator for FrameSource {
+    type Item = Result<articulate_track::GrayImage, articulate_track::TrackError>;
+    fn next(&mut self) -> Option<Self::Item> {
+        match self {
+            FrameSource::Files(f) => f.next(),
+            FrameSource::Y4m(y) => y.read_frame().transpose(),
+        }
+    }
+}
+
+impl FrameSource {
+    /// Number of frames, when known before reading them (files).
+    pub fn len(&self) -> Option<usize> {
+        match self {
+            FrameSource::Files(f) => Some(f.len()),
+            FrameSource::Y4m(_) => None,
+        }
+    }
+    /// Whether it is known to hold no frame (never for an opened folder or pattern: those are
+    /// refused empty).
+    pub fn is_empty(&self) -> bool {
+        self.len() == Some(0)
+    }
+    /// The frame files, for files.
+    pub fn files(&self) -> Option<&[PathBuf]> {
+        match self {
+            FrameSource::Files(f) => Some(f.files()),
+            FrameSource::Y4m(_) => None,
+        }
+    }
+}
+
+/// Open the frames a command line names: `-` (a y4m stream on stdin), a folder of PNG/JPEG files
+/// (natural order), a file-name pattern with `*` or `?` in its last component (`'frames/*.png'`,
+/// quoted so that the shell leaves it alone), or a `.y4m` file. Returns the source and the frame
+/// size.
+pub fn open_frames(input: &str) -> Result<(FrameSource, u32, u32), CliError> {
+    use articulate_track::{FolderSource, Y4mSource};
+    if input == "-" {
+        if io::stdin().is_terminal() {
+            return Err(CliError::Usage(
+                "FRAMES is `-` but stdin is a terminal: pipe a y4m stream in".into(),
+            ));
+        }
+        let y = Y4mSource::new(
+            Box::new(BufReader::new(io::stdin())) as Box<dyn Read>,
+            "<stdin>",
+        )
+        .map_err(CliError::input)?;
+        let (w, h) = y.dimensions();
+        return Ok((FrameSource::Y4m(y), w, h));
+    }
+    let p = Path::new(input);
+    let folder = |f: FolderSource| -> Result<(FrameSource, u32, u32), CliError> {
+        let (w, h) = f.dimensions().map_err(CliError::input)?;
+        Ok((FrameSource::Files(f), w, h))
+    };
+    if p.is_dir() {
+        return folder(FolderSource::open(p).map_err(CliError::input)?);
+    }
+    if !p.exists() {
+        if articulate_track::source::is_pattern(input) {
+            return folder(FolderSource::open_pattern(input).map_err(CliError::input)?);
+        }
+        return Err(CliError::Input(format!("{input}: no such folder or file")));
+    }
+    let file = File::open(p).map_err(|e| CliError::Input(format!("{input}: cannot open: {e}")))?;
+    let y = Y4mSource::new(Box::new(BufReader::new(file)) as Box<dyn Read>, input)
+        .map_err(CliError::input)?;
+    let (w, h) = y.dimensions();
+    Ok((FrameSource::Y4m(y), w, h))
+}
+
+/// The name of a (ranged) source in the tracks header: the input, and the range when given.
+pub fn frames_name(input: &str, range: Option<FrameRange>) -> String {
+    match range {
+        Some(r) => format!("{input} [frames {r}]"),
+        None => input.to_string(),
+    }
+}
+
+/// The frames of a source within a range: the frames before it are read and dropped (a stream
+/// cannot seek), the ones after it are not read.
+pub struct RangedFrames {
+    source: FrameSource,
+    skip: usize,
+    left: Option<usize>,
+    /// Where to keep a copy of the last frame read (see [`RangedFrames::keep_last`]).
+    last: Option<std::rc::Rc<std::cell::RefCell<Option<articulate_track::GrayImage>>>>,
+}
+
+impl RangedFrames {
+    /// The frames of `source` in `range` (all of them for `None`).
+    pub fn new(source: FrameSource, range: Option<FrameRange>) -> RangedFrames {
+        let r = range.unwrap_or(FrameRange {
+            start: 0,
+            end: None,
+        });
+        RangedFrames {
+            source,
+            skip: r.start,
+            left: r.end.map(|e| e - r.start),
+            last: None,
+        }
+    }
+    /// Keep a copy of every frame read in `slot`, replacing the previous one (a stream read once
+    /// still has its last frame afterwards).
+    pub fn keep_last(
+        mut self,
+        slot: std::rc::Rc<std::cell::RefCell<Option<articulate_track::GrayImage>>>,
+    ) -> Self {
+        self.last = Some(slot);
+        self
+    }
+    /// Number of frames, when known before reading them.
+    pub fn len(&self) -> Option<usize> {
+        self.source.len().map(|n| {
+            let n = n.saturating_sub(self.skip);
+            self.left.map_or(n, |l| n.min(l))
+        })
+    }
+    /// Whether the range is known to select no frame.
+    pub fn is_empty(&self) -> bool {
+        self.len() == Some(0)
+    }
+}
+
+impl Iterator for RangedFrames {
+    type Item = Result<articulate_track::GrayImage, articulate_track::TrackError>;
+    fn next(&mut self) -> Option<Self::Item> {
+        while self.skip > 0 {
+            self.skip -= 1;
+            if let Err(e) = self.source.next()? {
+                return Some(Err(e));
+            }
+        }
+        let next = match &mut self.left {
+            Some(0) => None,
+            Some(n) => {
+                *n -= 1;
+                self.source.next()
+            }
+            None => self.source.next(),
+        };
+        if let (Some(slot), Some(Ok(f))) = (&self.last, &next) {
+            *slot.borrow_mut() = Some(f.clone());
+        }
+        next
+    }
+}
+
+/// The frame source `open` of [`articulate_track::track_frames_focused`] wants: `first` (already
+/// opened, to learn the frame size) the first time, `input` opened again (within `range`) after
+/// that, for the focus pass.
+pub fn reopener(
+    input: &str,
+    range: Option<FrameRange>,
+    first: RangedFrames,
+) -> impl FnMut() -> Result<RangedFrames, articulate_track::TrackError> + '_ {
+    let mut first = Some(first);
+    move || match first.take() {
+        Some(s) => Ok(s),
+        None => open_frames(input)
+            .map(|(s, _, _)| RangedFrames::new(s, range))
+            .map_err(|e| articulate_track::TrackError::Image(e.to_string())),
+    }
+}
+
+/// Frame `k` of the frames `input` names within `range`, for drawing on: in colour from an image
+/// file, grey from a y4m stream. An input error names the source when it has no such frame.
+pub fn frame_rgb(
+    input: &str,
+    range: Option<FrameRange>,
+    k: usize,
+) -> Result<image::RgbImage, CliError> {
+    let (source, _, _) = open_frames(input)?;
+    let index = range.map_or(0, |r| r.start) + k;
+    let missing = || CliError::Input(format!("{input}: has no frame {index}"));
+    if let Some(files) = source.files() {
+        let file = files.get(index).ok_or_else(missing)?;
+        return Ok(image::open(file)
+            .map_err(|e| CliError::Input(format!("{}: {e}", file.display())))?
+            .to_rgb8());
+    }
+    let grey = RangedFrames::new(source, range)
+        .nth(k)
+        .ok_or_else(missing)?
+        .map_err(CliError::input)?;
+    Ok(grey_to_rgb(&grey))
+}
+
+/// A grey frame as an RGB image (for drawing on).
+pub fn grey_to_rgb(grey: &articulate_track::GrayImage) -> image::RgbImage {
+    image::DynamicImage::ImageLuma8(grey.to_luma8()).to_rgb8()
 }

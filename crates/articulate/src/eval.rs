@@ -2,7 +2,7 @@
 
 use std::time::Instant;
 
-use articulate_sim::{Scene, SceneSpec};
+use articulate_sim::{family_spec, Scene, SceneSpec, FAMILIES};
 use articulate_track::GrayImage;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -47,15 +47,44 @@ pub fn body_tracks(joints: &articulate_joints::JointSet) -> Vec<Vec<Vec<[f32; 2]
         .collect()
 }
 
-/// Run one trial: simulate, learn, score, and optionally do the task.
+/// The scene of a paper object (on the paper's background) or of a scene family
+/// ([`articulate_sim::FAMILIES`]).
+pub fn scene_spec(name: &str) -> Option<SceneSpec> {
+    SceneSpec::paper(name).or_else(|| family_spec(name))
+}
+
+/// The family names of `--families`: `all` stands for every family, in [`FAMILIES`] order.
+pub fn expand_families(names: &[String]) -> Result<Vec<String>, CliError> {
+    let mut out: Vec<String> = Vec::new();
+    for n in names {
+        let add: Vec<&str> = if n == "all" {
+            FAMILIES.to_vec()
+        } else if FAMILIES.contains(&n.as_str()) {
+            vec![n.as_str()]
+        } else {
+            return Err(CliError::Usage(format!(
+                "unknown scene family {n:?}; one of {FAMILIES:?} or all"
+            )));
+        };
+        for a in add {
+            if !out.iter().any(|o| o == a) {
+                out.push(a.to_string());
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Run one trial: simulate, learn, score, and optionally do the task. `object` is one of the
+/// paper's objects or a scene family ([`scene_spec`]).
 pub fn trial(
     object: &str,
     seed: u64,
     params: &PipelineParams,
     task: Option<f64>,
 ) -> Result<Trial, CliError> {
-    let spec = SceneSpec::paper(object)
-        .ok_or_else(|| CliError::Usage(format!("unknown object {object:?}")))?;
+    let spec =
+        scene_spec(object).ok_or_else(|| CliError::Usage(format!("unknown object {object:?}")))?;
     let mut scene = Scene::new(&spec, seed).map_err(CliError::input)?;
     let frames = scene.explore().map_err(CliError::input)?;
     let truth = scene.truth();
@@ -137,66 +166,169 @@ pub fn run_trials(
     results.into_iter().collect()
 }
 
+/// A median and a 95th percentile.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct MedianP95 {
+    /// Median.
+    pub median: f64,
+    /// 95th percentile.
+    pub p95: f64,
+}
+
+fn median_p95_of(v: &[f64]) -> Option<MedianP95> {
+    median_p95(v).map(|(median, p95)| MedianP95 { median, p95 })
+}
+
+/// The objects of `trials`, in the order they first appear (consecutive runs merged).
+fn objects_of(trials: &[Trial]) -> Vec<&str> {
+    let mut objects: Vec<&str> = trials.iter().map(|t| t.object.as_str()).collect();
+    objects.dedup();
+    objects
+}
+
+/// The figures of one row of [`structure_table`].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StructureRow {
+    /// Object name.
+    pub object: String,
+    /// Trials of it.
+    pub trials: usize,
+    /// Trials whose learned structure was right.
+    pub structure_correct: usize,
+    /// The same, percent of the trials.
+    pub structure_correct_pct: f64,
+    /// Revolute joint position errors, pixels (`None` without revolute joints).
+    pub revolute_error_px: Option<MedianP95>,
+    /// Prismatic axis errors, degrees (`None` without prismatic joints).
+    pub prismatic_axis_error_deg: Option<MedianP95>,
+    /// Median number of features tracked through the whole sequence.
+    pub features_tracked_through_median: f64,
+    /// Median pipeline time, seconds.
+    pub pipeline_s_median: f64,
+}
+
+/// Structure results per object (the figures of [`structure_table`]).
+pub fn structure_rows(trials: &[Trial]) -> Vec<StructureRow> {
+    objects_of(trials)
+        .into_iter()
+        .map(|o| {
+            let ts: Vec<&Trial> = trials.iter().filter(|t| t.object == o).collect();
+            let ok = ts
+                .iter()
+                .filter(|t| t.score.as_ref().is_some_and(|s| s.structure_correct))
+                .count();
+            let rev: Vec<f64> = ts
+                .iter()
+                .filter_map(|t| t.score.as_ref())
+                .flat_map(|s| s.revolute_errors_px.clone())
+                .collect();
+            let pri: Vec<f64> = ts
+                .iter()
+                .filter_map(|t| t.score.as_ref())
+                .flat_map(|s| s.prismatic_axis_errors_deg.clone())
+                .collect();
+            let feats: Vec<f64> = ts.iter().map(|t| t.complete_features as f64).collect();
+            let times: Vec<f64> = ts.iter().map(|t| t.pipeline_s).collect();
+            StructureRow {
+                object: o.to_string(),
+                trials: ts.len(),
+                structure_correct: ok,
+                structure_correct_pct: 100.0 * ok as f64 / ts.len().max(1) as f64,
+                revolute_error_px: median_p95_of(&rev),
+                prismatic_axis_error_deg: median_p95_of(&pri),
+                features_tracked_through_median: median_p95(&feats).map_or(0.0, |m| m.0),
+                pipeline_s_median: median_p95(&times).map_or(0.0, |m| m.0),
+            }
+        })
+        .collect()
+}
+
+fn fmt_median_p95(v: Option<MedianP95>) -> String {
+    v.map_or("–".to_string(), |m| {
+        format!("{:.2} / {:.2}", m.median, m.p95)
+    })
+}
+
 /// Markdown table of structure results per object.
 pub fn structure_table(trials: &[Trial]) -> String {
     let mut s = String::from("| object | trials | structure correct | revolute error median / p95 (px) | prismatic axis error median / p95 (°) | features tracked through (median) | pipeline time median (s) |\n|---|---|---|---|---|---|---|\n");
-    let mut objects: Vec<&str> = trials.iter().map(|t| t.object.as_str()).collect();
-    objects.dedup();
-    for o in objects {
-        let ts: Vec<&Trial> = trials.iter().filter(|t| t.object == o).collect();
-        let ok = ts
-            .iter()
-            .filter(|t| t.score.as_ref().is_some_and(|s| s.structure_correct))
-            .count();
-        let rev: Vec<f64> = ts
-            .iter()
-            .filter_map(|t| t.score.as_ref())
-            .flat_map(|s| s.revolute_errors_px.clone())
-            .collect();
-        let pri: Vec<f64> = ts
-            .iter()
-            .filter_map(|t| t.score.as_ref())
-            .flat_map(|s| s.prismatic_axis_errors_deg.clone())
-            .collect();
-        let fmt = |v: Option<(f64, f64)>| {
-            v.map_or("–".to_string(), |(m, p)| format!("{m:.2} / {p:.2}"))
-        };
-        let feats: Vec<f64> = ts.iter().map(|t| t.complete_features as f64).collect();
-        let times: Vec<f64> = ts.iter().map(|t| t.pipeline_s).collect();
+    for r in structure_rows(trials) {
         s += &format!(
-            "| {o} | {} | {ok} ({:.0}%) | {} | {} | {:.0} | {:.2} |\n",
-            ts.len(),
-            100.0 * ok as f64 / ts.len().max(1) as f64,
-            fmt(median_p95(&rev)),
-            fmt(median_p95(&pri)),
-            median_p95(&feats).map_or(0.0, |m| m.0),
-            median_p95(&times).map_or(0.0, |m| m.0),
+            "| {} | {} | {} ({:.0}%) | {} | {} | {:.0} | {:.2} |\n",
+            r.object,
+            r.trials,
+            r.structure_correct,
+            r.structure_correct_pct,
+            fmt_median_p95(r.revolute_error_px),
+            fmt_median_p95(r.prismatic_axis_error_deg),
+            r.features_tracked_through_median,
+            r.pipeline_s_median,
         );
     }
     s
 }
 
+/// The figures of one row of [`task_table`].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TaskRow {
+    /// Object name.
+    pub object: String,
+    /// Trials of it.
+    pub trials: usize,
+    /// Trials in which the task ran (the structure was right).
+    pub task_run: usize,
+    /// Tasks whose true final angle is within `tolerance_deg` of the target.
+    pub within_tolerance: usize,
+    /// The same, percent of the trials.
+    pub within_tolerance_pct: f64,
+    /// The tolerance, degrees.
+    pub tolerance_deg: f64,
+    /// Final true angle errors, degrees.
+    pub final_error_deg: Option<MedianP95>,
+    /// Median number of pushes.
+    pub pushes_median: f64,
+}
+
+/// The closed-loop task per object (the figures of [`task_table`]).
+pub fn task_rows(trials: &[Trial], tolerance_deg: f64) -> Vec<TaskRow> {
+    objects_of(trials)
+        .into_iter()
+        .map(|o| {
+            let ts: Vec<&Trial> = trials.iter().filter(|t| t.object == o).collect();
+            let tasks: Vec<&TaskOutcome> = ts.iter().filter_map(|t| t.task.as_ref()).collect();
+            let errs: Vec<f64> = tasks
+                .iter()
+                .filter_map(|t| t.true_deg.map(|d| (d - t.target_deg).abs()))
+                .collect();
+            let ok = errs.iter().filter(|&&e| e <= tolerance_deg).count();
+            let pushes: Vec<f64> = tasks.iter().map(|t| t.pushes.len() as f64).collect();
+            TaskRow {
+                object: o.to_string(),
+                trials: ts.len(),
+                task_run: tasks.len(),
+                within_tolerance: ok,
+                within_tolerance_pct: 100.0 * ok as f64 / ts.len().max(1) as f64,
+                tolerance_deg,
+                final_error_deg: median_p95_of(&errs),
+                pushes_median: median_p95(&pushes).map_or(0.0, |m| m.0),
+            }
+        })
+        .collect()
+}
+
 /// Markdown table of the closed-loop task per object.
 pub fn task_table(trials: &[Trial], tolerance_deg: f64) -> String {
     let mut s = format!("| object | trials | task run | within {tolerance_deg}° of target (true angle) | final error median / p95 (°) | pushes median |\n|---|---|---|---|---|---|\n");
-    let mut objects: Vec<&str> = trials.iter().map(|t| t.object.as_str()).collect();
-    objects.dedup();
-    for o in objects {
-        let ts: Vec<&Trial> = trials.iter().filter(|t| t.object == o).collect();
-        let tasks: Vec<&TaskOutcome> = ts.iter().filter_map(|t| t.task.as_ref()).collect();
-        let errs: Vec<f64> = tasks
-            .iter()
-            .filter_map(|t| t.true_deg.map(|d| (d - t.target_deg).abs()))
-            .collect();
-        let ok = errs.iter().filter(|&&e| e <= tolerance_deg).count();
-        let pushes: Vec<f64> = tasks.iter().map(|t| t.pushes.len() as f64).collect();
+    for r in task_rows(trials, tolerance_deg) {
         s += &format!(
-            "| {o} | {} | {} | {ok} ({:.0}%) | {} | {:.0} |\n",
-            ts.len(),
-            tasks.len(),
-            100.0 * ok as f64 / ts.len().max(1) as f64,
-            median_p95(&errs).map_or("–".into(), |(m, p)| format!("{m:.2} / {p:.2}")),
-            median_p95(&pushes).map_or(0.0, |m| m.0),
+            "| {} | {} | {} | {} ({:.0}%) | {} | {:.0} |\n",
+            r.object,
+            r.trials,
+            r.task_run,
+            r.within_tolerance,
+            r.within_tolerance_pct,
+            fmt_median_p95(r.final_error_deg),
+            r.pushes_median,
         );
     }
     s

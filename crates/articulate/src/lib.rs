@@ -5,10 +5,12 @@
 //! the stage libraries (`articulate-track`, `-graph`, `-cluster`, `-joints`, `-model`, `-plan`) and
 //! the simulator (`articulate-sim`); see `docs/architecture.md`.
 
+pub mod args;
 pub mod cli;
 pub mod eval;
 pub mod hopkins;
 pub mod pipeline;
 pub mod render;
 pub mod score;
+pub mod sturm;
 pub mod task;

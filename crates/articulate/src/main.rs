@@ -5,12 +5,13 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-use articulate::cli::{self, CliError};
+use articulate::cli::{self, CliError, FrameRange, RangedFrames};
 use articulate::pipeline::{self, PipelineParams};
-use articulate::{eval, render, task};
+use articulate::{args::STAGE_BINARIES, eval, render, task};
 use articulate_sim::{Scene, SceneSpec, PAPER_OBJECTS};
-use articulate_track::{FolderSource, GrayImage};
+use articulate_track::GrayImage;
 use clap::{CommandFactory, Parser, Subcommand};
+use serde_json::json;
 
 /// Learn the kinematic model of an articulated object (scissors, pliers, a drawer...) from a video
 /// of a robot pushing it, after Katz & Brock, ICRA 2008.
@@ -25,16 +26,16 @@ struct Args {
 
 const EXAMPLES: &str = "Examples:
   articulate demo                                  # simulate scissors, learn, open them to 90°
-  articulate run --frames frames/ --out model.json --urdf model.urdf
+  articulate run frames/ -o model.json --urdf model.urdf
   articulate sim --object pliers --seed 3 --out pliers/
   articulate eval --seeds 30
-  source <(articulate completions bash)            # tab completion in this shell";
+  source <(articulate completions bash --bin all)  # tab completion of every binary in this shell";
 
 #[derive(Subcommand)]
 enum Command {
     /// Simulate a robot pushing scissors, learn their model, and open the blades to 90°.
     #[command(
-        after_help = "Examples:\n  articulate demo\n  articulate demo --object pliers --seed 3 --angle 60 --out out/pliers"
+        after_help = "Examples:\n  articulate demo\n  articulate demo --object pliers --seed 3 --angle 60 --out out/pliers\n  articulate demo --json | jq .joints"
     )]
     Demo {
         /// Output folder.
@@ -49,18 +50,29 @@ enum Command {
         /// Target angle between the links, degrees.
         #[arg(long, default_value_t = 90.0)]
         angle: f64,
+        /// Print one JSON object on stdout (what was simulated, learned and done; timings; output
+        /// paths) instead of the human summary.
+        #[arg(long)]
+        json: bool,
     },
-    /// Run the whole pipeline on a frames folder and write the model.
+    /// Run the whole pipeline on frames (a folder, a pattern, a y4m file or stdin) and write the
+    /// model.
     #[command(
-        after_help = "Examples:\n  articulate run --frames frames/ --out model.json --urdf model.urdf\n  articulate run --frames frames/ --out model.json --keep stages/ --overlay overlay.png --stats"
+        after_help = "Examples:\n  articulate run frames/ -o model.json --urdf model.urdf\n  articulate run frames/ -o model.json --keep stages/ --overlay overlay.png --stats\n  articulate run 'clip/*.jpg' --frames 30..150 --roi 80,40,480,400 --mask robot.png -o model.json --json"
     )]
     Run {
-        /// Frames folder (PNG/JPEG in natural name order).
-        #[arg(long)]
-        frames: PathBuf,
+        /// Frames: a folder of PNG/JPEG files (natural name order), a quoted pattern
+        /// (`'frames/*.png'`), a `.y4m` file, or `-` (y4m on stdin, read once: no focus pass).
+        frames: String,
+        /// Use only frames A to B-1 of the source (`A..B`, or `A..` to the end; 0-based), as
+        /// `articulate-track --frames`. Frame 0 of the model is frame A of the source.
+        #[arg(long = "frames", value_name = "A..B", value_parser = cli::parse_range)]
+        range: Option<FrameRange>,
+        #[command(flatten)]
+        detection: cli::DetectionArgs,
         /// Model JSON output (`-` for stdout).
-        #[arg(long, default_value = "-")]
-        out: PathBuf,
+        #[arg(short, long, alias = "out", default_value = "-")]
+        output: PathBuf,
         /// Keep the intermediate files (tracks, graph, bodies, joints) in this folder.
         #[arg(long)]
         keep: Option<PathBuf>,
@@ -76,10 +88,14 @@ enum Command {
         /// Print time per stage as JSON on stderr.
         #[arg(long)]
         stats: bool,
+        /// Print one JSON object on stdout (bodies, joints with positions, axes and confidence,
+        /// timings, output paths) instead of the summary on stderr; needs `-o PATH` for the model.
+        #[arg(long)]
+        json: bool,
     },
     /// Simulate one of the paper's objects being pushed; write frames and ground truth.
     #[command(
-        after_help = "Examples:\n  articulate sim --object scissors --seed 0 --out scissors/\n  articulate sim --object stapler --frames 30 --clean --out stapler/"
+        after_help = "Examples:\n  articulate sim --object scissors --seed 0 --out scissors/\n  articulate sim --object stapler --frame-count 30 --clean --out stapler/"
     )]
     Sim {
         /// Object name.
@@ -91,21 +107,25 @@ enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
-        /// Number of frames.
-        #[arg(long)]
-        frames: Option<usize>,
+        /// Number of frames to simulate (default: the object's push, 60 for the paper's).
+        #[arg(long, value_name = "N")]
+        frame_count: Option<usize>,
         /// Turn every nuisance off (lighting drift, highlights, noise, blur, shadows).
         #[arg(long)]
         clean: bool,
     },
     /// Run simulator trials and score them against ground truth.
     #[command(
-        after_help = "Examples:\n  articulate eval --seeds 30\n  articulate eval --objects scissors,pliers --seeds 5 --task --json trials.json"
+        after_help = "Examples:\n  articulate eval --seeds 30\n  articulate eval --objects scissors,pliers --seeds 5 --task --trials trials.json\n  articulate eval --seeds 5 --json | jq '.objects[] | {object, structure_correct}'"
     )]
     Eval {
         /// Objects (comma separated).
         #[arg(long, value_delimiter = ',', default_values_t = PAPER_OBJECTS.iter().map(|s| s.to_string()).collect::<Vec<_>>())]
         objects: Vec<String>,
+        /// Harder scene families instead of the paper's objects (comma separated, `all` for
+        /// every one; see docs/results.md).
+        #[arg(long, value_delimiter = ',', conflicts_with = "objects", value_parser = clap::builder::PossibleValuesParser::new(std::iter::once("all").chain(articulate_sim::FAMILIES)))]
+        families: Vec<String>,
         /// Seeds per object.
         #[arg(long, default_value_t = 30)]
         seeds: u64,
@@ -119,11 +139,17 @@ enum Command {
         #[arg(long, default_value_t = 90.0)]
         angle: f64,
         /// Write every trial as JSON here.
+        #[arg(long, value_name = "PATH")]
+        trials: Option<PathBuf>,
+        /// Print one JSON object on stdout (the tables' figures per object, timings) instead of
+        /// the tables.
         #[arg(long)]
-        json: Option<PathBuf>,
+        json: bool,
     },
     /// Plan the push that brings a revolute joint of a learned scene to a target angle.
-    #[command(after_help = "Example:\n  articulate plan --joints stages/joints.bin --angle 90")]
+    #[command(
+        after_help = "Examples:\n  articulate plan --joints stages/joints.bin --angle 90\n  articulate plan --joints stages/joints.bin --angle 90 --json"
+    )]
     Plan {
         /// Joints file (from articulate-joints or `articulate run --keep`).
         #[arg(long)]
@@ -131,19 +157,27 @@ enum Command {
         /// Target angle between the links, degrees.
         #[arg(long)]
         angle: f64,
+        /// Print the plan as one JSON object on stdout (joint, angles, push) instead of text.
+        #[arg(long)]
+        json: bool,
     },
     /// Draw a learned scene on a frame: bodies, joints (Figs. 6–7 of the paper).
     #[command(
-        after_help = "Examples:\n  articulate render --frames frames/ --joints stages/joints.bin -o overlay.png\n  articulate render --frames frames/ --joints stages/joints.bin --frame 0 --trails -o trails.png"
+        after_help = "Examples:\n  articulate render frames/ --joints stages/joints.bin -o overlay.png\n  articulate render frames/ --joints stages/joints.bin --frame 0 --trails -o trails.png"
     )]
     Render {
-        /// Frames folder the scene was learned from.
-        #[arg(long)]
-        frames: PathBuf,
+        /// Frames the scene was learned from: a folder, a quoted pattern (`'frames/*.png'`), a
+        /// `.y4m` file, or `-` (y4m on stdin).
+        frames: String,
+        /// The scene was learned from frames A to B-1 of the source (`--frames` of
+        /// `articulate run` or `articulate-track`): frame K of the scene is frame A+K of the
+        /// source.
+        #[arg(long = "frames", value_name = "A..B", value_parser = cli::parse_range)]
+        range: Option<FrameRange>,
         /// Joints file (from articulate-joints or `articulate run --keep`).
         #[arg(long)]
         joints: String,
-        /// Frame to draw on (default: the last).
+        /// Frame of the learned scene to draw on (default: the last).
         #[arg(long)]
         frame: Option<usize>,
         /// Draw feature trails up to the frame.
@@ -153,20 +187,34 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
-    /// Print a shell completion script for `articulate` on stdout.
+    /// Print a shell completion script for `articulate` (or a stage binary, or all) on stdout.
     #[command(after_help = COMPLETIONS_EXAMPLES)]
     Completions {
         /// The shell.
         #[arg(value_enum)]
         shell: clap_complete::Shell,
+        /// The binary to complete: `articulate`, a stage binary (`articulate-track`, ...), or
+        /// `all` for every binary's script one after the other (to `source`; a zsh `fpath` or a
+        /// bash-completion folder wants one file per binary).
+        #[arg(long, value_name = "NAME", default_value = "articulate", value_parser = completion_targets())]
+        bin: String,
     },
 }
 
 const COMPLETIONS_EXAMPLES: &str = "Examples:
-  source <(articulate completions bash)                                  # this bash session
+  source <(articulate completions bash --bin all)                        # every binary, this bash session
   articulate completions bash > ~/.local/share/bash-completion/completions/articulate
+  articulate completions bash --bin articulate-track > ~/.local/share/bash-completion/completions/articulate-track
   articulate completions zsh > ~/.zfunc/_articulate                       # with fpath+=~/.zfunc
   articulate completions fish > ~/.config/fish/completions/articulate.fish";
+
+/// What `articulate completions --bin` accepts.
+fn completion_targets() -> clap::builder::PossibleValuesParser {
+    let mut names = vec!["articulate"];
+    names.extend(STAGE_BINARIES);
+    names.push("all");
+    clap::builder::PossibleValuesParser::new(names)
+}
 
 fn write_png(path: &Path, img: &image::RgbImage) -> Result<(), CliError> {
     let bytes = articulate_sim::encode_png(img, path).map_err(CliError::input)?;
@@ -245,11 +293,66 @@ fn summary_lines(out: &pipeline::PipelineOutput) -> String {
     s
 }
 
+/// The `--json` summary of a pipeline run on `input`: what was tracked, the bodies and joints
+/// (the model's, as in the model JSON), the stage times and `outputs` (the files written).
+fn summary_json(
+    input: &str,
+    out: &pipeline::PipelineOutput,
+    outputs: serde_json::Value,
+) -> serde_json::Value {
+    let (m, js) = (&out.model, &out.joints);
+    let t = &out.times;
+    json!({
+        "input": input,
+        "frames": m.frames,
+        "image": m.image,
+        "features": {
+            "detected": out.track_summary.features_detected,
+            "focus_added": out.focus.added,
+            "tracked_through_all_frames": js.bodies.graph.features.len(),
+            "in_bodies": js.bodies.bodies.iter().map(|b| b.vertices.len()).sum::<usize>(),
+            "noise": js.bodies.noise.len(),
+        },
+        "bodies": m.bodies.iter().map(|b| json!({
+            "id": b.id,
+            "object": b.object,
+            "features": b.features,
+            "centroid": b.centroid,
+            "background": b.background,
+        })).collect::<Vec<_>>(),
+        "joints": m.joints,
+        "insufficient_evidence": m.insufficient_evidence,
+        "times": {
+            "track_s": t.track_s,
+            "graph_s": t.graph_s,
+            "cluster_s": t.cluster_s,
+            "joints_s": t.joints_s,
+            "model_s": t.model_s,
+            "total_s": t.total(),
+        },
+        "outputs": outputs,
+    })
+}
+
+/// Print a `--json` summary: one object, one line, on stdout.
+fn print_json(v: &serde_json::Value) -> Result<(), CliError> {
+    let mut stdout = std::io::stdout().lock();
+    writeln!(stdout, "{v}")
+        .and_then(|()| stdout.flush())
+        .map_err(|e| CliError::io("<stdout>", e))
+}
+
+/// A path for a `--json` summary (`null` when absent).
+fn path_json(p: Option<&Path>) -> serde_json::Value {
+    p.map_or(serde_json::Value::Null, |p| json!(p.display().to_string()))
+}
+
 fn demo(
     out_dir: &Path,
     object: &str,
     seed: u64,
     angle: f64,
+    json_summary: bool,
     verbosity: &cli::Verbosity,
 ) -> Result<(), CliError> {
     let start = Instant::now();
@@ -269,11 +372,13 @@ fn demo(
     };
     let frames_dir = out_dir.join("frames");
     articulate_sim::write_recording(&recording, &frames_dir).map_err(CliError::input)?;
-    println!(
-        "simulated {} frames of {object} (seed {seed}) in {sim_s:.2} s -> {}",
-        recording.frames.len(),
-        frames_dir.display()
-    );
+    if !json_summary {
+        println!(
+            "simulated {} frames of {object} (seed {seed}) in {sim_s:.2} s -> {}",
+            recording.frames.len(),
+            frames_dir.display()
+        );
+    }
     let params = PipelineParams::default();
     let open = || Ok(recording.frames.iter().map(|f| Ok(GrayImage::from_rgb8(f))));
     let mut progress = cli::TrackProgress::new(verbosity, Some(recording.frames.len()));
@@ -287,7 +392,9 @@ fn demo(
         Some(&mut |s| progress.frame(s)),
     )?;
     drop(progress);
-    print!("{}", summary_lines(&out));
+    if !json_summary {
+        print!("{}", summary_lines(&out));
+    }
     write_model_files(
         &out.model,
         &out_dir.join("model.json"),
@@ -317,7 +424,15 @@ fn demo(
         angle.to_radians(),
         &task::TaskParams::default(),
     )?;
+    let mut written = vec![
+        "model.json",
+        "model.urdf",
+        "model.dot",
+        "overlay.png",
+        "trails.png",
+    ];
     if let Some(first) = outcome.pushes.first() {
+        written.push("plan.png");
         let mut o = render::overlay_from_joints(&out.joints, last, false);
         o.pushes
             .push((first.contact, first.direction, first.length_px));
@@ -327,12 +442,41 @@ fn demo(
         )?;
     }
     if let Some(f) = outcome.frames.last() {
+        written.push("final.png");
         write_png(&out_dir.join("final.png"), f)?;
         let task_dir = out_dir.join("task_frames");
         mkdir(&task_dir)?;
         for (k, f) in outcome.frames.iter().enumerate() {
             write_png(&task_dir.join(articulate_sim::frame_file_name(k)), f)?;
         }
+    }
+    if json_summary {
+        let file = |n: &str| json!(out_dir.join(n).display().to_string());
+        let mut outputs = serde_json::Map::new();
+        outputs.insert("dir".into(), file(""));
+        for n in &written {
+            outputs.insert(n.to_string(), file(n));
+        }
+        outputs.insert("frames".into(), file("frames"));
+        outputs.insert(
+            "truth".into(),
+            file(&format!("frames/{}", articulate_sim::TRUTH_FILE)),
+        );
+        outputs.insert("intermediate".into(), file("intermediate"));
+        if !outcome.frames.is_empty() {
+            outputs.insert("task_frames".into(), file("task_frames"));
+        }
+        let mut v = summary_json(
+            &frames_dir.display().to_string(),
+            &out,
+            serde_json::Value::Object(outputs),
+        );
+        v["object"] = json!(object);
+        v["seed"] = json!(seed);
+        v["times"]["simulate_s"] = json!(sim_s);
+        v["task"] = serde_json::to_value(&outcome).map_err(CliError::input)?;
+        v["total_s"] = json!(start.elapsed().as_secs_f64());
+        return print_json(&v);
     }
     let truth_txt = outcome
         .true_deg
@@ -358,44 +502,65 @@ fn run(args: Args) -> Result<(), CliError> {
             object,
             seed,
             angle,
-        } => demo(&out, &object, seed, angle, &verbosity),
+            json,
+        } => demo(&out, &object, seed, angle, json, &verbosity),
         Command::Run {
             frames,
-            out,
+            range,
+            detection,
+            output,
             keep,
             urdf,
             dot,
             overlay,
             stats,
+            json,
         } => {
-            let source = FolderSource::open(&frames).map_err(CliError::input)?;
-            let (w, h) = source.dimensions().map_err(CliError::input)?;
-            tracing::info!(frames = %frames.display(), count = source.len(), width = w, height = h, "run");
-            let mut progress = cli::TrackProgress::new(&verbosity, Some(source.len()));
+            if json && output == Path::new("-") {
+                return Err(CliError::Usage(
+                    "--json prints the summary on stdout: write the model to a file with -o PATH"
+                        .into(),
+                ));
+            }
+            let (source, w, h) = cli::open_frames(&frames)?;
+            let mut params = PipelineParams::default();
+            // A stream on stdin can be read once only.
+            params.track.focus.enabled = frames != "-";
+            params.track.region = detection.region(&frames, w, h)?;
+            let mut source = RangedFrames::new(source, range);
+            if source.is_empty() {
+                return Err(CliError::Input(format!(
+                    "{frames}: --frames selects none of its frames"
+                )));
+            }
+            // A stream read once keeps its last frame for the overlay.
+            let last = std::rc::Rc::new(std::cell::RefCell::new(None));
+            if frames == "-" && overlay.is_some() {
+                source = source.keep_last(last.clone());
+            }
+            tracing::info!(frames = %frames, count = ?source.len(), width = w, height = h, "run");
+            let mut progress = cli::TrackProgress::new(&verbosity, source.len());
             let result = pipeline::run_observed(
-                || FolderSource::open(&frames),
-                &frames.display().to_string(),
+                cli::reopener(&frames, range, source),
+                &cli::frames_name(&frames, range),
                 w,
                 h,
-                &PipelineParams::default(),
+                &params,
                 keep.as_deref(),
                 Some(&mut |s| progress.frame(s)),
             )?;
             drop(progress);
-            write_model_files(&result.model, &out, urdf.as_deref(), dot.as_deref())?;
-            if let Some(p) = overlay {
-                let src = FolderSource::open(&frames).map_err(CliError::input)?;
-                let last_file = src.files().last().cloned();
-                if let Some(f) = last_file {
-                    let img = image::open(&f)
-                        .map_err(|e| CliError::Input(format!("{}: {e}", f.display())))?
-                        .to_rgb8();
-                    let k = result.joints.bodies.graph.frames as usize - 1;
-                    write_png(
-                        &p,
-                        &render::draw(&img, &render::overlay_from_joints(&result.joints, k, false)),
-                    )?;
-                }
+            write_model_files(&result.model, &output, urdf.as_deref(), dot.as_deref())?;
+            if let Some(p) = &overlay {
+                let k = (result.joints.bodies.graph.frames as usize).saturating_sub(1);
+                let img = match last.borrow_mut().take() {
+                    Some(grey) => cli::grey_to_rgb(&grey),
+                    None => cli::frame_rgb(&frames, range, k)?,
+                };
+                write_png(
+                    p,
+                    &render::draw(&img, &render::overlay_from_joints(&result.joints, k, false)),
+                )?;
             }
             if stats {
                 cli::print_stats(
@@ -403,7 +568,16 @@ fn run(args: Args) -> Result<(), CliError> {
                     &serde_json::json!({"times": result.times, "track": result.track_summary}),
                 );
             }
-            if out != Path::new("-") && !verbosity.quiet {
+            if json {
+                let outputs = json!({
+                    "model": output.display().to_string(),
+                    "urdf": path_json(urdf.as_deref()),
+                    "dot": path_json(dot.as_deref()),
+                    "overlay": path_json(overlay.as_deref()),
+                    "keep": path_json(keep.as_deref()),
+                });
+                print_json(&summary_json(&frames, &result, outputs))?;
+            } else if output != Path::new("-") && !verbosity.quiet {
                 eprint!("{}", summary_lines(&result));
             }
             Ok(())
@@ -412,12 +586,12 @@ fn run(args: Args) -> Result<(), CliError> {
             object,
             seed,
             out,
-            frames,
+            frame_count,
             clean,
         } => {
             let mut spec = SceneSpec::paper(&object)
                 .ok_or_else(|| CliError::Usage(format!("unknown object {object:?}")))?;
-            if let Some(n) = frames {
+            if let Some(n) = frame_count {
                 spec.frames = n;
             }
             if clean {
@@ -435,10 +609,12 @@ fn run(args: Args) -> Result<(), CliError> {
         }
         Command::Eval {
             objects,
+            families,
             seeds,
             first_seed,
             task,
             angle,
+            trials: trials_file,
             json,
         } => {
             for o in &objects {
@@ -448,6 +624,11 @@ fn run(args: Args) -> Result<(), CliError> {
                     )));
                 }
             }
+            let objects = if families.is_empty() {
+                objects
+            } else {
+                eval::expand_families(&families)?
+            };
             let start = Instant::now();
             let done = std::sync::atomic::AtomicUsize::new(0);
             let total = objects.len() as u64 * seeds;
@@ -482,9 +663,24 @@ fn run(args: Args) -> Result<(), CliError> {
             );
             bar.finish_and_clear();
             let trials = trials?;
+            if let Some(p) = &trials_file {
+                let v = serde_json::to_string_pretty(&trials).map_err(CliError::input)?;
+                cli::write_text_file(p, &v)?;
+            }
+            if json {
+                return print_json(&json!({
+                    "trials": trials.len(),
+                    "seeds": {"first": first_seed, "per_object": seeds},
+                    "objects": eval::structure_rows(&trials),
+                    "task": task.then(|| eval::task_rows(&trials, TASK_TOLERANCE_DEG)),
+                    "target_deg": task.then_some(angle),
+                    "seconds": start.elapsed().as_secs_f64(),
+                    "trials_file": path_json(trials_file.as_deref()),
+                }));
+            }
             let mut text = format!("\n{}", eval::structure_table(&trials));
             if task {
-                text += &format!("\n{}", eval::task_table(&trials, 2.0));
+                text += &format!("\n{}", eval::task_table(&trials, TASK_TOLERANCE_DEG));
             }
             text += &format!(
                 "\n{} trials in {:.1} s\n",
@@ -493,32 +689,59 @@ fn run(args: Args) -> Result<(), CliError> {
             );
             std::io::stdout()
                 .write_all(text.as_bytes())
-                .map_err(|e| CliError::io("<stdout>", e))?;
-            if let Some(p) = json {
-                let v = serde_json::to_string_pretty(&trials).map_err(CliError::input)?;
-                cli::write_text_file(&p, &v)?;
-            }
-            Ok(())
+                .map_err(|e| CliError::io("<stdout>", e))
         }
-        Command::Plan { joints, angle } => {
+        Command::Plan {
+            joints,
+            angle,
+            json,
+        } => {
             let js: articulate_joints::JointSet =
                 cli::read_checked(&joints, "joints", articulate_joints::JointSet::validate)?;
             let model =
                 articulate_model::build_model(&js, &articulate_model::ModelParams::default());
             // The planner's errors ("no revolute joint") are about this file: name it.
-            let plan =
-                task::plan_from_learned(&js, &model, angle.to_radians()).map_err(|e| match e {
-                    CliError::Input(m) => {
-                        CliError::Input(format!("{}: {m}", cli::input_name(&joints)))
-                    }
-                    other => other,
-                })?;
-            let text = serde_json::to_string_pretty(&plan).map_err(CliError::input)?;
-            println!("{text}");
+            let name = |e| match e {
+                CliError::Input(m) => CliError::Input(format!("{}: {m}", cli::input_name(&joints))),
+                other => other,
+            };
+            let plan = task::plan_from_learned(&js, &model, angle.to_radians()).map_err(name)?;
+            let (joint, root, pushed) = task::choose_joint(&model).ok_or_else(|| {
+                name(CliError::Input(
+                    "the model has no revolute joint to act on".into(),
+                ))
+            })?;
+            if json {
+                return print_json(&json!({
+                    "joints": cli::input_name(&joints),
+                    "joint": {"id": joint, "kind": "revolute", "root": root, "pushed": pushed},
+                    "current_deg": plan.current.to_degrees(),
+                    "target_deg": plan.target.to_degrees(),
+                    "remaining_deg": plan.displacement.to_degrees(),
+                    "push": plan,
+                }));
+            }
+            println!(
+                "joint {joint} (revolute; body {pushed} turns about body {root}): the links are at {:.1}°, target {:.1}°, {:.1}° to go",
+                plan.current.to_degrees(),
+                plan.target.to_degrees(),
+                plan.displacement.to_degrees()
+            );
+            println!(
+                "push body {pushed} at ({:.1}, {:.1}) px towards ({:.3}, {:.3}) for {:.1} px (lever {:.1} px; this push turns it {:.1}°)",
+                plan.contact[0],
+                plan.contact[1],
+                plan.direction[0],
+                plan.direction[1],
+                plan.length_px,
+                plan.lever_px,
+                plan.step.to_degrees()
+            );
             Ok(())
         }
         Command::Render {
             frames,
+            range,
             joints,
             frame,
             trails,
@@ -526,7 +749,6 @@ fn run(args: Args) -> Result<(), CliError> {
         } => {
             let js: articulate_joints::JointSet =
                 cli::read_checked(&joints, "joints", articulate_joints::JointSet::validate)?;
-            let src = FolderSource::open(&frames).map_err(CliError::input)?;
             let n = js.bodies.graph.frames as usize;
             // A scene cut off before its first frame is a valid (empty) joints file; `n - 1`
             // below must not underflow on it.
@@ -543,20 +765,28 @@ fn run(args: Args) -> Result<(), CliError> {
                     n - 1
                 )));
             }
-            let file = src.files().get(k).cloned().ok_or_else(|| {
-                CliError::Input(format!("{}: has no frame {k}", frames.display()))
-            })?;
-            let img = image::open(&file)
-                .map_err(|e| CliError::Input(format!("{}: {e}", file.display())))?
-                .to_rgb8();
+            let img = cli::frame_rgb(&frames, range, k)?;
             write_png(
                 &output,
                 &render::draw(&img, &render::overlay_from_joints(&js, k, trails)),
             )
         }
-        Command::Completions { shell } => {
+        Command::Completions { shell, bin } => {
+            let names: Vec<&str> = if bin == "all" {
+                std::iter::once("articulate")
+                    .chain(STAGE_BINARIES)
+                    .collect()
+            } else {
+                vec![bin.as_str()]
+            };
             let mut script = Vec::new();
-            clap_complete::generate(shell, &mut Args::command(), "articulate", &mut script);
+            for name in names {
+                let mut cmd = match articulate::args::stage_command(name) {
+                    Some(c) => c,
+                    None => Args::command(),
+                };
+                clap_complete::generate(shell, &mut cmd, name, &mut script);
+            }
             let mut stdout = std::io::stdout().lock();
             stdout
                 .write_all(&script)
@@ -565,6 +795,10 @@ fn run(args: Args) -> Result<(), CliError> {
         }
     }
 }
+
+/// `articulate eval --task`: a task succeeds when the true final angle is within this of the
+/// target, degrees.
+const TASK_TOLERANCE_DEG: f64 = 2.0;
 
 fn main() -> ExitCode {
     let args = Args::parse();

@@ -3,6 +3,7 @@
 //!
 //! What must hold everywhere: no panic (exit code 101 never appears); a bad input gives exit code
 //! 1 and exactly one line on stderr naming the file and the problem, and leaves no output behind;
+//! a malformed option value (`--roi 1,2,3`) is a usage error (exit 2) that writes nothing;
 //! a cut-off tracks stream is read up to its last complete frame and the user is told; a scene
 //! with too little evidence (one frame, blank frames, nothing moving) is not an error: it gives a
 //! model whose `insufficient_evidence` says why. The inputs are small (the stage files this build
@@ -36,12 +37,15 @@ enum Expect {
     },
     /// Exit 0 and the output file `out` exists.
     Ok { out: Option<PathBuf> },
+    /// Exit 2 (usage error); stderr contains one of `problem`.
+    Usage { problem: &'static [&'static str] },
 }
 
 impl Expect {
     fn code(&self) -> i32 {
         match self {
             Expect::Fail { .. } => 1,
+            Expect::Usage { .. } => 2,
             _ => 0,
         }
     }
@@ -51,6 +55,7 @@ impl Expect {
             Expect::CutOff { .. } => "0 cut",
             Expect::Insufficient { .. } => "0 model",
             Expect::Ok { .. } => "0",
+            Expect::Usage { .. } => "2",
         }
     }
 }
@@ -155,15 +160,7 @@ fn readers(frames: &Path) -> Vec<Reader> {
             program: "articulate",
             reads: "joints.bin",
             args: Box::new(move |f, o| {
-                s(&[
-                    "render",
-                    "--frames",
-                    &frames,
-                    "--joints",
-                    f,
-                    "-o",
-                    o.to_str().unwrap(),
-                ])
+                s(&["render", &frames, "--joints", f, "-o", o.to_str().unwrap()])
             }),
             writes: true,
         },
@@ -362,6 +359,19 @@ fn check(case: &Case, out: &Output) -> Result<(), String> {
             if let Some(o) = out {
                 if !o.exists() {
                     return Err(format!("no output at {}", o.display()));
+                }
+            }
+        }
+        Expect::Usage { problem } => {
+            if !problem.iter().any(|p| err.contains(p)) {
+                return Err(format!("message does not say {problem:?}: {err}"));
+            }
+            for o in &case.outputs {
+                if o.exists() {
+                    return Err(format!(
+                        "output {} written despite the usage error",
+                        o.display()
+                    ));
                 }
             }
         }
@@ -595,7 +605,7 @@ fn build_cases(dir: &Path) -> Vec<Case> {
             input: row.to_string(),
             binary: "articulate run",
             program: "articulate",
-            args: s(&["run", "--frames", &name, "--out", model.to_str().unwrap()]),
+            args: s(&["run", &name, "-o", model.to_str().unwrap()]),
             stdin: None,
             outputs: vec![model],
             expect: run,
@@ -641,9 +651,8 @@ fn build_cases(dir: &Path) -> Vec<Case> {
         "articulate",
         &[
             "run",
-            "--frames",
             folders["frames: nothing moves"].to_str().unwrap(),
-            "--out",
+            "-o",
             evidence.join("still.json").to_str().unwrap(),
             "--keep",
             still.to_str().unwrap(),
@@ -735,7 +744,7 @@ fn build_cases(dir: &Path) -> Vec<Case> {
     let m = missing.display().to_string();
     for (binary, program, args) in [
         ("articulate-track", "articulate-track", s(&[&m])),
-        ("articulate run", "articulate", s(&["run", "--frames", &m])),
+        ("articulate run", "articulate", s(&["run", &m])),
     ] {
         cases.push(Case {
             input: "frames: missing folder".into(),
@@ -752,33 +761,37 @@ fn build_cases(dir: &Path) -> Vec<Case> {
     }
     let a_file = folders["frames: one frame"].join("f0.png");
     let f = a_file.display().to_string();
-    cases.push(Case {
-        input: "frames: a file, not a folder".into(),
-        binary: "articulate run",
-        program: "articulate",
-        args: s(&["run", "--frames", &f]),
-        stdin: None,
-        outputs: Vec::new(),
-        expect: Expect::Fail {
-            file: f.clone(),
-            problem: &["Not a directory", "not a directory"],
-        },
-    });
-    cases.push(Case {
-        input: "frames: a file, not a folder".into(),
-        binary: "articulate-track",
-        program: "articulate-track",
-        args: s(&[&f]),
-        stdin: None,
-        outputs: Vec::new(),
-        expect: Expect::Fail {
-            file: f,
-            problem: &["not a YUV4MPEG2 stream"],
-        },
-    });
+    // A file that is not a folder is read as a y4m file, by both.
+    for (binary, program, args) in [
+        ("articulate-track", "articulate-track", s(&[&f])),
+        ("articulate run", "articulate", s(&["run", &f])),
+    ] {
+        cases.push(Case {
+            input: "frames: a file, not a folder".into(),
+            binary,
+            program,
+            args,
+            stdin: None,
+            outputs: Vec::new(),
+            expect: Expect::Fail {
+                file: f.clone(),
+                problem: &["not a YUV4MPEG2 stream"],
+            },
+        });
+    }
 
-    // YUV4MPEG2 on stdin (the tracker only; `articulate run` reads folders).
+    // Detection region, frame patterns and frame ranges: the same options, the same answers, from
+    // the tracker and `articulate run`.
+    detection_cases(
+        &mut cases,
+        &files,
+        &outs,
+        &common::small_scene("scissors", 0),
+    );
+
+    // YUV4MPEG2 on stdin (the tracker and `articulate run`).
     let y4m_out = outs.join("y4m.tracks");
+    let y4m_model = outs.join("y4m.json");
     for (what, bytes, problem) in [
         ("y4m: empty stdin", Vec::new(), &["empty stream"][..]),
         (
@@ -813,8 +826,20 @@ fn build_cases(dir: &Path) -> Vec<Case> {
             binary: "articulate-track",
             program: "articulate-track",
             args: s(&["-", "-o", y4m_out.to_str().unwrap()]),
-            stdin: Some(bytes),
+            stdin: Some(bytes.clone()),
             outputs: vec![y4m_out.clone()],
+            expect: Expect::Fail {
+                file: "<stdin>".into(),
+                problem,
+            },
+        });
+        cases.push(Case {
+            input: what.into(),
+            binary: "articulate run",
+            program: "articulate",
+            args: s(&["run", "-", "-o", y4m_model.to_str().unwrap()]),
+            stdin: Some(bytes),
+            outputs: vec![y4m_model.clone()],
             expect: Expect::Fail {
                 file: "<stdin>".into(),
                 problem,
@@ -859,6 +884,169 @@ fn build_cases(dir: &Path) -> Vec<Case> {
         });
     }
     cases
+}
+
+/// Bad `--roi`, `--mask`, `--frames` and frame patterns, for `articulate-track` and `articulate
+/// run` on the frames of `scene` (640x480).
+fn detection_cases(cases: &mut Vec<Case>, files: &Path, outs: &Path, scene: &Path) {
+    let frames = scene.display().to_string();
+    let small = files.join("mask-small.png");
+    common::flat_png(&small, 320, 240, 0);
+    let full = files.join("mask-full.png");
+    common::flat_png(&full, 640, 480, 255);
+    let text = files.join("mask-text.png");
+    std::fs::write(&text, b"not a picture").unwrap();
+    let missing = files.join("mask-missing.png");
+    let p = |q: &Path| q.display().to_string();
+    let no_match = format!("{frames}/*.jpg");
+    let dir_glob = format!("{}/*/frame_*.png", scene.parent().unwrap().display());
+    // (row, options after the frames, input instead of the frames, expectation)
+    let rows: Vec<(&str, Vec<String>, Option<String>, Expect)> = vec![
+        (
+            "--roi: outside the frames",
+            s(&["--roi", "600,400,100,100"]),
+            None,
+            Expect::Fail {
+                file: frames.clone(),
+                problem: &["does not fit"],
+            },
+        ),
+        (
+            "--roi: empty (w = 0)",
+            s(&["--roi", "10,10,0,5"]),
+            None,
+            Expect::Usage {
+                problem: &["--roi", "empty"],
+            },
+        ),
+        (
+            "--roi: three numbers",
+            s(&["--roi", "10,10,5"]),
+            None,
+            Expect::Usage {
+                problem: &["--roi"],
+            },
+        ),
+        (
+            "--roi: not numbers",
+            s(&["--roi", "a,b,c,d"]),
+            None,
+            Expect::Usage {
+                problem: &["--roi"],
+            },
+        ),
+        (
+            "--roi: negative",
+            s(&["--roi", "-1,0,10,10"]),
+            None,
+            Expect::Usage {
+                problem: &["--roi"],
+            },
+        ),
+        (
+            "--mask: another size than the frames",
+            s(&["--mask", &p(&small)]),
+            None,
+            Expect::Fail {
+                file: p(&small),
+                problem: &["the mask is 320x240"],
+            },
+        ),
+        (
+            "--mask: ignores every pixel",
+            s(&["--mask", &p(&full)]),
+            None,
+            Expect::Fail {
+                file: p(&full),
+                problem: &["ignores every pixel"],
+            },
+        ),
+        (
+            "--mask: not an image",
+            s(&["--mask", &p(&text)]),
+            None,
+            Expect::Fail {
+                file: p(&text),
+                problem: &["cannot decode"],
+            },
+        ),
+        (
+            "--mask: missing file",
+            s(&["--mask", &p(&missing)]),
+            None,
+            Expect::Fail {
+                file: p(&missing),
+                problem: &["No such", "no such"],
+            },
+        ),
+        (
+            "--mask: no file given",
+            s(&["--mask"]),
+            None,
+            Expect::Usage {
+                problem: &["--mask"],
+            },
+        ),
+        (
+            "--frames: past the end",
+            s(&["--frames", "100.."]),
+            None,
+            Expect::Fail {
+                file: frames.clone(),
+                problem: &["selects none"],
+            },
+        ),
+        (
+            "--frames: B before A",
+            s(&["--frames", "9..3"]),
+            None,
+            Expect::Usage {
+                problem: &["frame range"],
+            },
+        ),
+        (
+            "pattern: matches nothing",
+            Vec::new(),
+            Some(no_match.clone()),
+            Expect::Fail {
+                file: no_match,
+                problem: &["no PNG or JPEG file matches"],
+            },
+        ),
+        (
+            "pattern: a wildcard in a folder name",
+            Vec::new(),
+            Some(dir_glob.clone()),
+            Expect::Fail {
+                file: dir_glob,
+                problem: &["file name only"],
+            },
+        ),
+    ];
+    for (row, opts, input, expect) in rows {
+        let input = input.unwrap_or_else(|| frames.clone());
+        let k = common::unique();
+        let tracks = outs.join(format!("det-{k}.tracks"));
+        let model = outs.join(format!("det-{k}.json"));
+        let mut track_args = s(&[&input, "-o", tracks.to_str().unwrap()]);
+        track_args.extend(opts.iter().cloned());
+        let mut run_args = s(&["run", &input, "-o", model.to_str().unwrap()]);
+        run_args.extend(opts.iter().cloned());
+        for (binary, program, args, out) in [
+            ("articulate-track", "articulate-track", track_args, tracks),
+            ("articulate run", "articulate", run_args, model),
+        ] {
+            cases.push(Case {
+                input: row.into(),
+                binary,
+                program,
+                args,
+                stdin: None,
+                outputs: vec![out],
+                expect: expect.clone(),
+            });
+        }
+    }
 }
 
 /// Rows that differ only by offset or bit are one row of the printed summary.

@@ -95,7 +95,8 @@ fn render() -> String {
          - Progress bars (tracking, `articulate eval`) are drawn only when stderr is a terminal.\n\
          - `--stats` (where offered) prints timings as one JSON line on stderr.\n\
          - `--version` prints the version; `--help` the text below.\n\
-         - `articulate completions bash|zsh|fish|elvish|powershell` prints a completion script.\n\n",
+         - `articulate completions bash|zsh|fish|elvish|powershell` prints a completion script\n  \
+         (`--bin articulate-track` for a stage binary, `--bin all` for every binary).\n\n",
     );
     for (bin, sub) in &commands {
         let t = title(bin, sub);
@@ -214,5 +215,85 @@ fn completions_load_in_their_shells() {
     assert!(fish.contains("complete -c articulate"), "fish: {fish}");
     // An unknown shell is a usage error.
     let bad = common::run("articulate", &["completions", "tcsh"], None);
+    assert_eq!(bad.status.code(), Some(2));
+}
+
+/// Load a bash completion script and list the commands it registered (`None` without bash).
+fn bash_registers(script: &str, commands: &[&str]) -> Option<String> {
+    let probe = commands
+        .iter()
+        .map(|c| format!("complete -p {c}"))
+        .collect::<Vec<_>>()
+        .join(" && ");
+    let out = Command::new("bash")
+        .arg("-c")
+        .arg(format!("source /dev/stdin && {probe}"))
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .and_then(|mut c| {
+            use std::io::Write;
+            c.stdin.take().unwrap().write_all(script.as_bytes())?;
+            c.wait_with_output()
+        })
+        .ok()?;
+    assert!(
+        out.status.success(),
+        "bash could not load the completions of {commands:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Some(String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
+#[test]
+fn completions_of_the_stage_binaries() {
+    // One stage binary: its own options.
+    let track = output(
+        "articulate",
+        &["completions", "bash", "--bin", "articulate-track"],
+    );
+    for opt in [
+        "--roi",
+        "--mask",
+        "--frames",
+        "--no-focus",
+        "--max-features",
+    ] {
+        assert!(
+            track.contains(opt),
+            "articulate-track completion lacks {opt}"
+        );
+    }
+    assert!(!track.contains("completions"), "not the umbrella's script");
+    if let Some(registered) = bash_registers(&track, &["articulate-track"]) {
+        assert!(registered.contains("articulate-track"), "{registered}");
+    }
+    let traj = output(
+        "articulate",
+        &["completions", "zsh", "--bin", "articulate-traj"],
+    );
+    assert!(traj.starts_with("#compdef articulate-traj"), "zsh: {traj}");
+    assert!(traj.contains("recover") && traj.contains("export"));
+    let fish = output(
+        "articulate",
+        &["completions", "fish", "--bin", "articulate-cluster"],
+    );
+    assert!(fish.contains("complete -c articulate-cluster") && fish.contains("edge-list"));
+    // All binaries at once: every one registered.
+    let all = output("articulate", &["completions", "bash", "--bin", "all"]);
+    if let Some(registered) = bash_registers(&all, &BINARIES) {
+        for b in BINARIES {
+            assert!(registered.contains(b), "{b} not registered: {registered}");
+        }
+    }
+    // `--bin` completes too, and an unknown binary is a usage error.
+    let umbrella = output("articulate", &["completions", "bash"]);
+    assert!(umbrella.contains("--bin"));
+    let bad = common::run(
+        "articulate",
+        &["completions", "bash", "--bin", "articulate-nope"],
+        None,
+    );
     assert_eq!(bad.status.code(), Some(2));
 }

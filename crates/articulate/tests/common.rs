@@ -68,9 +68,8 @@ pub fn run_keep(frames: &Path, out: &Path, keep: &Path) {
         "articulate",
         &[
             "run",
-            "--frames",
             frames.to_str().unwrap(),
-            "--out",
+            "-o",
             out.to_str().unwrap(),
             "--keep",
             keep.to_str().unwrap(),

@@ -49,9 +49,8 @@ fn run_is_identical_for_one_and_two_threads() {
             "articulate",
             &[
                 "run",
-                "--frames",
                 frames.to_str().unwrap(),
-                "--out",
+                "-o",
                 &p("model.json"),
                 "--keep",
                 &p("keep"),

@@ -49,7 +49,7 @@ fn no_progress_in_a_pipe() {
     let model = dir.join("m.json");
     let err = stderr_of(
         "articulate",
-        &["run", "--frames", frames, "--out", model.to_str().unwrap()],
+        &["run", frames, "-o", model.to_str().unwrap()],
         &[],
     );
     assert!(err.contains("joint 0:"), "run's summary: {err}");
@@ -67,22 +67,14 @@ fn quiet_verbose_and_rust_log() {
     let dir = common::temp_dir("feedback-log");
     let model = dir.join("m.json");
     let model = model.to_str().unwrap();
-    let quiet = stderr_of(
-        "articulate",
-        &["run", "-q", "--frames", frames, "--out", model],
-        &[],
-    );
+    let quiet = stderr_of("articulate", &["run", "-q", frames, "-o", model], &[]);
     assert_eq!(quiet, "", "-q leaves nothing but errors");
-    let verbose = stderr_of(
-        "articulate",
-        &["-v", "run", "--frames", frames, "--out", model],
-        &[],
-    );
+    let verbose = stderr_of("articulate", &["-v", "run", frames, "-o", model], &[]);
     assert!(verbose.contains("INFO"), "-v logs info: {verbose}");
     assert!(!verbose.contains("DEBUG"), "-v is not -vv: {verbose}");
     let debug = stderr_of(
         "articulate",
-        &["run", "--frames", frames, "--out", model],
+        &["run", frames, "-o", model],
         &[("RUST_LOG", "debug")],
     );
     assert!(debug.contains("DEBUG"), "RUST_LOG=debug: {debug}");

@@ -193,7 +193,7 @@ fn describe_kind(code: u16) -> String {
     }
 }
 
-/// A [`Problem`] with the name of the file it concerns ("-" or "<stdin>" for a pipe).
+/// A [`Problem`] with the name of the file it concerns (`-` or `<stdin>` for a pipe).
 #[derive(Debug, thiserror::Error)]
 #[error("{file}: {problem}")]
 pub struct FormatError {

@@ -1,6 +1,6 @@
 //! The distance graph: which features keep a constant distance through the motion.
 //!
-//! Takes a [`TrackSet`] and gives a [`DistanceGraph`]: one vertex per feature tracked through the
+//! Takes a [`TrackSet`](articulate_traj::TrackSet) and gives a [`DistanceGraph`]: one vertex per feature tracked through the
 //! whole interaction (lost features are discarded first, as in Katz & Brock 2008, §IV), and an edge
 //! between two vertices iff their image distance stays within a tolerance of constant in every frame
 //! (§III-B). The graph carries the vertices' full trajectories forward, since the joint stage needs
@@ -33,7 +33,8 @@
 mod build;
 
 pub use build::{
-    build_graph, derive_tolerance, distance_ranges, Motion, Tolerance, STATIC_MOVING_MULTIPLE,
+    build_graph, derive_tolerance, distance_ranges, Motion, Tolerance, MOVING_MIN_PX,
+    RIGID_NEIGHBOURS, STATIC_MOVING_MULTIPLE,
 };
 
 use articulate_format::{Kind, Payload};

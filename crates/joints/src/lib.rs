@@ -41,6 +41,11 @@
 //!    motion `B̂→B'` should be a pure translation) and the collinearity of the relative
 //!    translations over all frames.
 //!
+//! The same decision (scores, prior, straight-arc rule, posterior) classifies a relative motion
+//! given directly — a sequence of planar poses of the moving part, or the path of one point on it —
+//! for data logged as poses or positions rather than tracked features: [`classify_poses`],
+//! [`classify_path`] (the [`motion`] module).
+//!
 //! Conventions: image coordinates, x right, y down, pixels, frame 0. Angles are measured from +x
 //! toward +y (clockwise on screen; a right-handed rotation about z pointing into the table). In
 //! every pair the first body is the *reference* (the one with more features, ties to the lower
@@ -68,8 +73,11 @@
 
 mod fit;
 mod geom;
+pub mod motion;
 mod pair;
 pub mod synth;
+
+pub use motion::{classify_path, classify_poses, MotionFit, MotionParams};
 
 use articulate_cluster::BodySet;
 use articulate_format::{Kind, Payload};

@@ -128,8 +128,6 @@ pub(crate) fn analyze(
 
     // Model selection.
     let n_obs = 2.0 * (na + nb) as f64 * frames as f64;
-    let ln_n = n_obs.ln() * params.penalty;
-    let f = frames as f64;
     let rss = ModelScores {
         stationary: a.rss_static + b.rss_static,
         rigid: rigid.rss,
@@ -142,7 +140,7 @@ pub(crate) fn analyze(
         rigid: PairModel::Rigid.params(frames) as f64,
         revolute: PairModel::Revolute.params(frames) as f64,
         prismatic: PairModel::Prismatic.params(frames) as f64,
-        free: 6.0 * f,
+        free: 6.0 * frames as f64,
     };
     // A hinge lies near the parts it connects: the pivot has a Gaussian prior about the pair's
     // centroid with a standard deviation of `pivot_prior_scale` × the pair's RMS radius (scale
@@ -161,51 +159,28 @@ pub(crate) fn analyze(
             o,
         )
     };
-    let prior_penalty = norm2(sub(pivot_img, o)) / (params.pivot_prior_scale * radius).powi(2);
-    let mut bic = rss.zip(&k, |r, k| r / sigma2 + k * ln_n);
+    let prior_penalty = pivot_prior(pivot_img, o, radius, params.pivot_prior_scale);
+    let mut bic = bic_scores(&rss, &k, n_obs, sigma2, params.penalty);
     bic.revolute += prior_penalty;
-    // A revolute joint whose arc is a straight line at the noise level is a slide. BIC counts
-    // every frame of every feature as an independent observation, but tracking errors persist
-    // over frames (a window that drifts keeps drifting), so a few features off by a fraction of
-    // a pixel make a tiny relative rotation "significant" over thousands of observations. When
-    // the arc's sagitta over the relative motion (chord L about the pivot at distance R:
-    // L²/8R) is below the noise σ and the rotation moves B's features by less than 3σ, no
-    // measurement tells the arc from a line: the revolute model is set aside.
     let sigma = sigma2.sqrt();
     let straight_arc = {
         let b_centre = add(cb, o);
         let reach = norm2(sub(pivot_img, b_centre)).sqrt().max(1e-9);
-        let sagitta = relative_motion_px * relative_motion_px / (8.0 * reach);
-        let turn_px = range_of(&rho) * inertia_b.sqrt();
-        (sagitta < sigma && turn_px < 3.0 * sigma).then_some((sagitta, turn_px))
+        straight_arc(
+            relative_motion_px,
+            reach,
+            range_of(&rho) * inertia_b.sqrt(),
+            sigma,
+        )
     };
-    let mut choice = bic;
-    if straight_arc.is_some() {
-        choice.revolute = f64::INFINITY;
-    }
-    let posterior = softmax(&choice);
+    let Decision {
+        relation,
+        confidence,
+        bic_margin,
+        posterior,
+    } = decide(&bic, straight_arc.is_some());
     let points = ((na + nb) * frames) as f64;
     let rms = rss.map(|r| (r / points).sqrt());
-    let order = [
-        (Relation::Unobserved, choice.stationary),
-        (Relation::Rigid, choice.rigid),
-        (Relation::Revolute, choice.revolute),
-        (Relation::Prismatic, choice.prismatic),
-        (Relation::Disconnected, choice.free),
-    ];
-    let (relation, _) = order
-        .iter()
-        .fold(order[0], |best, &c| if c.1 < best.1 { c } else { best });
-    let confidence = match relation {
-        Relation::Unobserved => posterior.stationary,
-        Relation::Rigid => posterior.rigid,
-        Relation::Revolute => posterior.revolute,
-        Relation::Prismatic => posterior.prismatic,
-        Relation::Disconnected => posterior.free,
-    };
-    let mut sorted: Vec<f64> = order.iter().map(|c| c.1).collect();
-    sorted.sort_by(f64::total_cmp);
-    let bic_margin = sorted[1] - sorted[0];
 
     // Directions in frame-0 image coordinates: A's fitted frame-0 rotation.
     let dir_image = |fit: &ModelFit, v: P2| rot(fit.local[0][0], v);
@@ -295,7 +270,93 @@ pub(crate) fn analyze(
     (ev, joint)
 }
 
-fn range_of(v: &[f64]) -> f64 {
+/// The BIC of every model, `RSS/σ² + k·ln N` with the penalty multiplier on `k·ln N` (Schwarz
+/// 1978). Priors (the pivot's) are added by the caller.
+pub(crate) fn bic_scores(
+    rss: &ModelScores,
+    k: &ModelScores,
+    n_obs: f64,
+    sigma2: f64,
+    penalty: f64,
+) -> ModelScores {
+    let ln_n = n_obs.ln() * penalty;
+    rss.zip(k, |r, k| r / sigma2 + k * ln_n)
+}
+
+/// The pivot-location prior's term of the revolute score: `|p − o|²/(scale·r)²`, the −2·log
+/// density (up to a constant) of a Gaussian about the centre `o` with standard deviation `scale`
+/// times the RMS radius `r` of what the joint connects.
+pub(crate) fn pivot_prior(pivot: P2, centre: P2, radius: f64, scale: f64) -> f64 {
+    norm2(sub(pivot, centre)) / (scale * radius).powi(2)
+}
+
+/// The straight-arc rule: a revolute joint whose arc is a straight line at the noise level is a
+/// slide. BIC counts every frame of every feature as an independent observation, but tracking
+/// errors persist over frames (a window that drifts keeps drifting), so a few features off by a
+/// fraction of a pixel make a tiny relative rotation "significant" over thousands of
+/// observations. When the arc's sagitta over the relative motion (chord `L` about the pivot at
+/// distance `R`: `L²/8R`) is below the noise σ and the rotation moves the moving part's features
+/// by less than 3σ (`turn`), no measurement tells the arc from a line: the revolute model is set
+/// aside. Returns `(sagitta, turn)` when it applies.
+pub(crate) fn straight_arc(
+    relative_motion: f64,
+    reach: f64,
+    turn: f64,
+    sigma: f64,
+) -> Option<(f64, f64)> {
+    let sagitta = relative_motion * relative_motion / (8.0 * reach);
+    (sagitta < sigma && turn < 3.0 * sigma).then_some((sagitta, turn))
+}
+
+/// The outcome of the model selection.
+pub(crate) struct Decision {
+    pub relation: Relation,
+    /// Posterior probability of the decision.
+    pub confidence: f64,
+    /// Score of the runner-up minus the winner's (≥ 0).
+    pub bic_margin: f64,
+    /// Posterior model probabilities (the revolute one is 0 when it was set aside).
+    pub posterior: ModelScores,
+}
+
+/// Choose the model of smallest score (a model scored `+∞` is not a candidate), with its
+/// posterior probability under equal priors and the margin to the runner-up.
+/// `revolute_set_aside` removes the revolute model (the straight-arc rule).
+pub(crate) fn decide(bic: &ModelScores, revolute_set_aside: bool) -> Decision {
+    let mut choice = *bic;
+    if revolute_set_aside {
+        choice.revolute = f64::INFINITY;
+    }
+    let posterior = softmax(&choice);
+    let order = [
+        (Relation::Unobserved, choice.stationary),
+        (Relation::Rigid, choice.rigid),
+        (Relation::Revolute, choice.revolute),
+        (Relation::Prismatic, choice.prismatic),
+        (Relation::Disconnected, choice.free),
+    ];
+    let (relation, _) = order
+        .iter()
+        .fold(order[0], |best, &c| if c.1 < best.1 { c } else { best });
+    let confidence = match relation {
+        Relation::Unobserved => posterior.stationary,
+        Relation::Rigid => posterior.rigid,
+        Relation::Revolute => posterior.revolute,
+        Relation::Prismatic => posterior.prismatic,
+        Relation::Disconnected => posterior.free,
+    };
+    let mut sorted: Vec<f64> = order.iter().map(|c| c.1).collect();
+    sorted.sort_by(f64::total_cmp);
+    let bic_margin = sorted[1] - sorted[0];
+    Decision {
+        relation,
+        confidence,
+        bic_margin,
+        posterior,
+    }
+}
+
+pub(crate) fn range_of(v: &[f64]) -> f64 {
     max_of(v) - min_of(v)
 }
 fn min_of(v: &[f64]) -> f64 {
@@ -314,7 +375,7 @@ fn softmax(b: &ModelScores) -> ModelScores {
 }
 
 /// Direction (angle) of largest spread of a set of vectors about their mean.
-fn principal_angle(v: &[P2]) -> f64 {
+pub(crate) fn principal_angle(v: &[P2]) -> f64 {
     let c = centroid(v);
     let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
     for &p in v {

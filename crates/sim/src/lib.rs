@@ -14,7 +14,10 @@
 //!   values, render the current frame, [`Scene::push`] a link (the response has seeded error, so
 //!   the controller must close the loop), [`Scene::withdraw`], [`Scene::wait`].
 //! * [`write_recording`] writes `frame_0000.png`… and `truth.json`.
-//! * [`paper_object`] builds the paper's five objects ([`PAPER_OBJECTS`]).
+//! * [`paper_object`] builds the paper's five objects ([`PAPER_OBJECTS`]); [`family_spec`] builds
+//!   harder scenes ([`FAMILIES`]: a serial chain, a branching mechanism, a prismatic slider, two
+//!   objects at once, and paper objects under a moving camera, on another background, in harsher
+//!   light or with the manipulator reaching across).
 //!
 //! Examples: `examples/paper_frames.rs` writes recordings of the five objects (flags `--wood`,
 //! `--camera`, `--clean`), `examples/bench.rs` times rendering, `examples/zoom.rs` enlarges a crop.
@@ -42,6 +45,7 @@
 //! assert!((values[7] - values[0]).abs() > 0.3);
 //! ```
 
+mod families;
 mod geom;
 mod io;
 mod object;
@@ -53,6 +57,9 @@ mod spec;
 mod texture;
 mod truth;
 
+pub use families::{
+    caliper, family_description, family_spec, folding_rule, pocket_knife, FAMILIES,
+};
 pub use geom::{
     circle, ellipse, inside_even_odd, mirror_y, polygon, polygon_area, polygon_centroid, rect,
     scale_polygon, segment_distance, signed_distance, Point, Polygon, Pose2,

@@ -25,7 +25,7 @@ pub fn paper_object(name: &str) -> Option<ObjectSpec> {
     }
 }
 
-fn part(polygons: Vec<Polygon>, material: Material) -> Part {
+pub(crate) fn part(polygons: Vec<Polygon>, material: Material) -> Part {
     Part::new(polygons, material)
 }
 
@@ -74,7 +74,13 @@ fn mirrored(parts: &[Part]) -> Vec<Part> {
         .collect()
 }
 
-fn revolute(name: &str, parent: usize, child: usize, at: Pose2, limits: [f64; 2]) -> JointSpec {
+pub(crate) fn revolute(
+    name: &str,
+    parent: usize,
+    child: usize,
+    at: Pose2,
+    limits: [f64; 2],
+) -> JointSpec {
     JointSpec {
         name: name.into(),
         kind: JointKind::Revolute,
@@ -86,7 +92,7 @@ fn revolute(name: &str, parent: usize, child: usize, at: Pose2, limits: [f64; 2]
 }
 
 /// Bar from `x0` to `x1` along x with semicircular ends.
-fn stadium(x0: f64, x1: f64, half_width: f64) -> Polygon {
+pub(crate) fn stadium(x0: f64, x1: f64, half_width: f64) -> Polygon {
     let mut pts = Vec::new();
     let n = 12;
     for i in 0..=n {
@@ -100,9 +106,9 @@ fn stadium(x0: f64, x1: f64, half_width: f64) -> Polygon {
     pts
 }
 
-const STEEL: [f32; 3] = [176.0, 179.0, 184.0];
+pub(crate) const STEEL: [f32; 3] = [176.0, 179.0, 184.0];
 const DARK_STEEL: [f32; 3] = [116.0, 119.0, 126.0];
-const SCREW: [f32; 3] = [150.0, 150.0, 154.0];
+pub(crate) const SCREW: [f32; 3] = [150.0, 150.0, 154.0];
 
 /// Scissors, about 170 px long: two links, each a blade and a finger ring crossing at the pivot.
 /// Metal blades, orange plastic handles; the upper link carries the pivot screw.

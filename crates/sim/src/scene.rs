@@ -487,6 +487,15 @@ fn plan_exploration(spec: &SceneSpec, seed: u64) -> ExplorationPlan {
         // The arm reaches in from outside, away from the object's centre.
         let c0 = plan.contact(object, &plan.state(0.0));
         let out = normalize(sub(c0, plan.centre)).unwrap_or([0.0, 1.0]);
+        // Or over the base link: from the contact toward the base's centre (no random draw
+        // either way, so the links move as they would with the arm beside them).
+        let out = if mp.reach_across {
+            let b = object.links[0].bounds();
+            let base_centre = plan.base0.apply([(b[0] + b[2]) * 0.5, (b[1] + b[3]) * 0.5]);
+            normalize(sub(base_centre, c0)).unwrap_or(scale(out, -1.0))
+        } else {
+            out
+        };
         plan.arm_direction = Pose2::rotation(jitter).rotate(out);
         placed.push(b);
         plans.push(plan);

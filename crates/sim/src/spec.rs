@@ -220,6 +220,11 @@ pub struct MotionParams {
     /// they were (the paper: "additional interactions will eventually provide evidence for
     /// removing such joints"); the paper used several interactions for the wooden toy.
     pub pushes: usize,
+    /// The manipulator reaches in across the object, its arm over the base link (from the
+    /// contact toward the base's centre, give or take `arm_angle_jitter_rad`), instead of from
+    /// the side away from the object's centre (false). It then hides a band of the base while it
+    /// comes in, pushes and leaves, and the band moves over the base as the object moves.
+    pub reach_across: bool,
 }
 
 impl Default for MotionParams {
@@ -239,6 +244,7 @@ impl Default for MotionParams {
             contact_lever_fraction: [0.6, 0.85],
             arm_angle_jitter_rad: 0.6,
             pushes: 1,
+            reach_across: false,
         }
     }
 }

@@ -18,6 +18,7 @@
 
 use crate::lk::{window_min_eig, Window};
 use crate::pyramid::Level;
+use crate::DetectionRegion;
 
 /// A candidate as one sort key: the response's bits inverted (best first: responses are positive,
 /// so their bits order like them), then the row, then the column.
@@ -247,10 +248,11 @@ impl Detector {
     }
 
     // Local maxima above the quality threshold, best first (ties by row, then column).
-    avx2_method!(candidates => candidates_body(w: usize, h: usize, cfg: &DetectConfig));
+    // `best`, when given, replaces the image's best response in the quality threshold.
+    avx2_method!(candidates => candidates_body(w: usize, h: usize, cfg: &DetectConfig, best: Option<f32>));
 
     #[inline(always)]
-    fn candidates_body(&mut self, w: usize, h: usize, cfg: &DetectConfig) {
+    fn candidates_body(&mut self, w: usize, h: usize, cfg: &DetectConfig, best: Option<f32>) {
         self.cands.clear();
         // The best response, eight lanes at a time (the selects vectorise; `f32::max` would not).
         let mut lanes = [0f32; 8];
@@ -265,6 +267,7 @@ impl Detector {
             .iter()
             .chain(rest)
             .fold(0f32, |m, &v| if v > m { v } else { m });
+        let max = best.unwrap_or(max);
         if max <= 0.0 {
             return;
         }
@@ -315,19 +318,27 @@ impl Detector {
         self.cands.sort_unstable();
     }
 
-    /// Detect corners in `l0`, keeping `min_distance` from `existing` and among themselves, shared
-    /// out by `quota`. Returns the new features, best first.
+    /// Detect corners in `l0` inside `region`, keeping `min_distance` from `existing` and among
+    /// themselves, shared out by `quota`. Returns the new features, best first.
     pub fn detect(
         &mut self,
         l0: &Level,
         cfg: &DetectConfig,
+        region: &DetectionRegion,
         existing: &[[f32; 2]],
         quota: Quota<'_>,
         window: &mut Window,
     ) -> Vec<[f32; 2]> {
         let (w, h) = (l0.w, l0.h);
         self.response(l0, cfg.block_size);
-        self.candidates(w, h, cfg);
+        // The region's best corner sets the quality threshold, and only its pixels are candidates.
+        self.candidates(w, h, cfg, region.best_response(&self.resp, w, h));
+        if !region.is_everywhere() {
+            self.cands.retain(|&k| {
+                let (x, y) = cand_xy(k);
+                region.allows(x, y)
+            });
+        }
         let occ = &mut self.occ;
         occ.reset(w, h, cfg.min_distance);
         for &p in existing {

@@ -52,6 +52,14 @@ pub enum TrackError {
         /// What is wrong.
         problem: String,
     },
+    /// A file-name pattern (`frames/*.png`) is malformed or matches no frame.
+    #[error("{pattern}: {problem}")]
+    Pattern {
+        /// The pattern, as given.
+        pattern: String,
+        /// What is wrong.
+        problem: String,
+    },
     /// The frame source gave no frame at all.
     #[error("{name}: no frames to track")]
     NoFrames {
@@ -64,6 +72,15 @@ pub enum TrackError {
     /// A tracker parameter is out of range.
     #[error("invalid tracker parameters: {0}")]
     Params(String),
+    /// The detection region does not suit the frames (a rectangle outside them, a mask of
+    /// another size, nothing left to detect on).
+    #[error("{file}: {problem}")]
+    Region {
+        /// The mask file, or the frames the rectangle does not fit.
+        file: String,
+        /// What is wrong.
+        problem: String,
+    },
     /// Writing the tracks stream failed.
     #[error("writing the tracks stream: {0}")]
     Write(#[from] articulate_format::Problem),

@@ -24,6 +24,9 @@
 //! twice: the source must be re-readable (a folder or a file, not a pipe). Both passes stream:
 //! memory does not grow with the number of frames, and a stream cut off in the second pass still
 //! holds the whole first pass.
+//!
+//! The detection region ([`TrackerParams::region`]) applies to the added features as to the
+//! first pass's: they are detected only inside it, and lost on its mask.
 
 use std::io::Write;
 use std::time::Instant;

@@ -6,7 +6,8 @@
 //! every feature still tracked and every feature that ended in it with the reason
 //! ([`Status::OutOfView`], [`Status::Diverged`], [`Status::ForwardBackward`],
 //! [`Status::LowTexture`]). A lost feature never comes back; re-detection (off by default) adds new
-//! features with new ids. Memory does not depend on the length of the sequence.
+//! features with new ids. Memory does not depend on the length of the sequence. Detection may be
+//! restricted to a rectangle of interest and kept off masked pixels ([`DetectionRegion`]).
 //!
 //! Algorithms:
 //! - Detection: Shi & Tomasi, "Good features to track", CVPR 1994 — minimum eigenvalue of the
@@ -30,7 +31,9 @@
 //! How a feature ends, in the order the tests are made:
 //! - [`Status::OutOfView`]: its window left the padded image during the iterations, its position
 //!   came within [`TrackerParams::border_margin`] of the edge, or it failed one of the tests below
-//!   while its window was cut by the edge (the window, not the feature, went out of view).
+//!   while its window was cut by the edge (the window, not the feature, went out of view); or,
+//!   with a mask ([`TrackerParams::region`], [`DetectionRegion`]), its new position lies on an
+//!   ignored pixel.
 //! - [`Status::LowTexture`]: the spatial gradient matrix of its window, in the previous frame or
 //!   (seen by the backward pass) in the new one, has its minimum eigenvalue below
 //!   [`TrackerParams::min_eig_threshold`].
@@ -76,6 +79,7 @@ mod focus;
 mod gray;
 mod lk;
 mod pyramid;
+mod region;
 mod rigid;
 mod seeded;
 mod simd;
@@ -93,6 +97,7 @@ pub use articulate_traj::Status;
 pub use error::TrackError;
 pub use focus::{track_frames_focused, FocusParams, FocusSummary};
 pub use gray::{GrayImage, LUMA_WEIGHTS};
+pub use region::{DetectionRegion, Mask, Rect};
 pub use source::{FolderSource, Y4mSource};
 
 use detect::{cell_of, DetectConfig, Detector, Quota};
@@ -182,6 +187,10 @@ pub struct TrackerParams {
     /// The focus pass of [`track_frames_focused`]: more features where the first pass saw
     /// motion. [`Tracker`] and [`track_frames`] ignore it.
     pub focus: FocusParams,
+    /// Where features are detected (a rectangle, a mask of ignored pixels; see
+    /// [`DetectionRegion`]): the whole image. Not part of the JSON provenance.
+    #[serde(skip)]
+    pub region: DetectionRegion,
 }
 
 impl Default for TrackerParams {
@@ -208,6 +217,7 @@ impl Default for TrackerParams {
             redetect: false,
             redetect_every: 10,
             focus: FocusParams::default(),
+            region: DetectionRegion::default(),
         }
     }
 }
@@ -304,6 +314,7 @@ impl TrackerParams {
         if self.redetect_every == 0 {
             return bad("redetect_every must be at least 1".into());
         }
+        self.region.validate()?;
         self.focus.validate()
     }
 
@@ -796,6 +807,9 @@ impl Tracker {
         let t2 = Instant::now();
         timings.track = t2 - t1;
 
+        // A feature that entered an ignored pixel of the region's mask is lost.
+        self.params.region.mark_masked(&mut self.results);
+
         // Record and compact the alive lists.
         self.record.frame = index;
         self.record.points.clear();
@@ -863,6 +877,7 @@ impl Tracker {
         let found = self.detector.detect(
             &self.next.levels[0],
             &self.det,
+            &self.params.region,
             &self.pos,
             Quota {
                 cols,
@@ -1100,7 +1115,7 @@ fn check_first_frame(params: &TrackerParams, first_frame: &GrayImage) -> Result<
             "frame 0 is {width}x{height}, too small to track (at least {min_side}x{min_side})"
         )));
     }
-    Ok(())
+    params.region.check(width, height, "frame 0")
 }
 
 /// The detection of a first frame: every grid cell's share of the budget first, then the best
@@ -1127,6 +1142,7 @@ fn initial_detection(
     detector.detect(
         l0,
         det,
+        &params.region,
         &[],
         Quota {
             cols,

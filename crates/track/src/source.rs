@@ -1,4 +1,5 @@
-//! Frame sources: a folder of image files, or a YUV4MPEG2 stream.
+//! Frame sources: a folder of image files (or the files a pattern such as `frames/*.png`
+//! matches), or a YUV4MPEG2 stream.
 //!
 //! Both decode one frame at a time as they are iterated, so memory does not grow with the length of
 //! the sequence, and both yield `Result<GrayImage, TrackError>` for [`crate::track_frames`].
@@ -64,11 +65,48 @@ pub fn is_frame_file(name: &str) -> bool {
             .any(|e| ext.eq_ignore_ascii_case(e))
 }
 
+/// Whether `text` is a file-name pattern (it has a `*` or a `?`) rather than a plain path.
+pub fn is_pattern(text: &str) -> bool {
+    text.contains(['*', '?'])
+}
+
+/// Whether the file name `name` matches `pattern`: `*` matches any run of characters (none
+/// included), `?` exactly one character, every other character itself (case-sensitive). As in a
+/// shell, a wildcard does not match a leading `.` (hidden files), which only a pattern starting
+/// with `.` matches.
+pub fn pattern_matches(pattern: &str, name: &str) -> bool {
+    if name.starts_with('.') && !pattern.starts_with('.') {
+        return false;
+    }
+    let (p, n): (Vec<char>, Vec<char>) = (pattern.chars().collect(), name.chars().collect());
+    // Iterative matching with one backtracking point: the last `*` and where it started.
+    let (mut i, mut j) = (0, 0);
+    let mut star: Option<(usize, usize)> = None;
+    while j < n.len() {
+        if i < p.len() && (p[i] == '?' || (p[i] != '*' && p[i] == n[j])) {
+            i += 1;
+            j += 1;
+        } else if i < p.len() && p[i] == '*' {
+            star = Some((i, j));
+            i += 1;
+        } else if let Some((si, sj)) = star {
+            // Let the last `*` take one more character.
+            i = si + 1;
+            j = sj + 1;
+            star = Some((si, sj + 1));
+        } else {
+            return false;
+        }
+    }
+    p[i..].iter().all(|&c| c == '*')
+}
+
 /// The image files of a folder, in natural order, decoded lazily one at a time.
 ///
 /// Files whose names end in `.png`, `.jpg` or `.jpeg` (any case) are frames; other files,
 /// sub-folders and hidden files (names starting with `.`) are ignored. Every frame must have the
-/// size of the first one.
+/// size of the first one. [`FolderSource::open_pattern`] takes the frames a file-name pattern
+/// matches instead of a whole folder.
 #[derive(Debug)]
 pub struct FolderSource {
     dir: PathBuf,
@@ -82,29 +120,53 @@ impl FolderSource {
     /// holds no frame.
     pub fn open(dir: impl AsRef<Path>) -> Result<Self, TrackError> {
         let dir = dir.as_ref().to_path_buf();
-        let entries = fs::read_dir(&dir).map_err(|e| TrackError::io(dir.display(), e))?;
-        let mut files: Vec<(String, PathBuf)> = Vec::new();
-        for entry in entries {
-            let entry = entry.map_err(|e| TrackError::io(dir.display(), e))?;
-            let name = entry.file_name().to_string_lossy().into_owned();
-            if name.starts_with('.') || !is_frame_file(&name) {
-                continue;
-            }
-            let path = entry.path();
-            // Follows symbolic links; a sub-folder named like an image is not a frame.
-            if fs::metadata(&path).map(|m| m.is_file()).unwrap_or(false) {
-                files.push((name, path));
-            }
-        }
+        let files = list_frames(&dir, &dir, |name| !name.starts_with('.'))?;
         if files.is_empty() {
             return Err(TrackError::EmptyFolder {
                 dir: dir.display().to_string(),
             });
         }
-        files.sort_by(|a, b| natural_cmp(&a.0, &b.0));
         Ok(FolderSource {
             dir,
-            files: files.into_iter().map(|f| f.1).collect(),
+            files,
+            next: 0,
+            size: None,
+        })
+    }
+
+    /// The frames a pattern matches: `pattern` is a path whose last component has wildcards (`*`,
+    /// `?`, see [`pattern_matches`]), e.g. `frames/*.png` or `clip/frame_0??.jpg`; the matching
+    /// PNG and JPEG files of that folder, in natural order. Fails when the folder cannot be read,
+    /// when a wildcard is in a folder name, or when nothing matches.
+    pub fn open_pattern(pattern: &str) -> Result<Self, TrackError> {
+        let bad = |problem: &str| TrackError::Pattern {
+            pattern: pattern.to_string(),
+            problem: problem.to_string(),
+        };
+        let path = Path::new(pattern);
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .filter(|n| is_pattern(n))
+            .ok_or_else(|| bad("the wildcards (`*`, `?`) must be in the file name"))?;
+        let parent = path.parent().unwrap_or(Path::new(""));
+        if is_pattern(&parent.to_string_lossy()) {
+            return Err(bad(
+                "wildcards (`*`, `?`) are allowed in the file name only, not in folder names",
+            ));
+        }
+        let dir = if parent.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            parent
+        };
+        let files = list_frames(dir, parent, |n| pattern_matches(&name, n))?;
+        if files.is_empty() {
+            return Err(bad("no PNG or JPEG file matches"));
+        }
+        Ok(FolderSource {
+            dir: dir.to_path_buf(),
+            files,
             next: 0,
             size: None,
         })
@@ -181,6 +243,30 @@ impl Iterator for FolderSource {
         }
         Some(r)
     }
+}
+
+/// The frame files of `dir` whose names pass `keep`, as paths under `prefix`, in natural order.
+fn list_frames(
+    dir: &Path,
+    prefix: &Path,
+    keep: impl Fn(&str) -> bool,
+) -> Result<Vec<PathBuf>, TrackError> {
+    let entries = fs::read_dir(dir).map_err(|e| TrackError::io(dir.display(), e))?;
+    let mut files: Vec<(String, PathBuf)> = Vec::new();
+    for entry in entries {
+        let entry = entry.map_err(|e| TrackError::io(dir.display(), e))?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if !keep(&name) || !is_frame_file(&name) {
+            continue;
+        }
+        let path = prefix.join(&name);
+        // Follows symbolic links; a sub-folder named like an image is not a frame.
+        if fs::metadata(&path).map(|m| m.is_file()).unwrap_or(false) {
+            files.push((name, path));
+        }
+    }
+    files.sort_by(|a, b| natural_cmp(&a.0, &b.0));
+    Ok(files.into_iter().map(|f| f.1).collect())
 }
 
 /// Chroma layout of a YUV4MPEG2 stream (only the Y plane is used).
@@ -495,5 +581,52 @@ mod tests {
         );
         assert!(is_frame_file("x.PNG") && is_frame_file("y.JpEg") && is_frame_file("z.jpg"));
         assert!(!is_frame_file("x.txt") && !is_frame_file(".png") && !is_frame_file("png"));
+    }
+
+    #[test]
+    fn patterns() {
+        for (p, n, want) in [
+            ("*.png", "frame_0001.png", true),
+            ("*.png", "frame.PNG", false),
+            ("frame_00??.png", "frame_0012.png", true),
+            ("frame_00??.png", "frame_012.png", false),
+            ("*", "", true),
+            ("a*b*c", "aXbYbZc", true),
+            ("a*b*c", "aXbYbZ", false),
+            ("*.png", ".hidden.png", false),
+            (".*.png", ".hidden.png", true),
+            ("**?", "x", true),
+            ("f*_1.png", "f_a_1.png", true),
+            ("é?.png", "éx.png", true),
+        ] {
+            assert_eq!(pattern_matches(p, n), want, "{p} on {n}");
+        }
+        assert!(is_pattern("frames/*.png") && is_pattern("a?") && !is_pattern("frames/"));
+    }
+
+    #[test]
+    fn pattern_source() {
+        let d = std::env::temp_dir().join(format!("articulate-pattern-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&d);
+        fs::create_dir_all(d.join("sub.png")).unwrap();
+        for n in ["a10.png", "a9.png", "b1.png", "a1.jpg", "notes.txt"] {
+            fs::write(d.join(n), b"x").unwrap();
+        }
+        let pat = format!("{}/a*", d.display());
+        let src = FolderSource::open_pattern(&pat).unwrap();
+        let names: Vec<String> = src
+            .files()
+            .iter()
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["a1.jpg", "a9.png", "a10.png"]);
+        let none = FolderSource::open_pattern(&format!("{}/z*.png", d.display())).unwrap_err();
+        assert!(
+            none.to_string().contains("no PNG or JPEG file matches"),
+            "{none}"
+        );
+        let dir_glob = FolderSource::open_pattern(&format!("{}/*/x*.png", d.display()));
+        assert!(dir_glob.is_err());
+        fs::remove_dir_all(&d).unwrap();
     }
 }

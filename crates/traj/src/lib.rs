@@ -55,7 +55,7 @@ pub enum TrajError {
 pub enum Status {
     /// Tracked reliably in this frame.
     Tracked = 0,
-    /// Left the image (or its window did).
+    /// Left the image (or its window did), or moved onto a pixel the tracker's mask ignores.
     OutOfView = 1,
     /// Lucas–Kanade did not converge or its residual was too large (occlusion, appearance change).
     Diverged = 2,

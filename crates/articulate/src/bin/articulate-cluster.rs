@@ -1,50 +1,14 @@
 //! `articulate-cluster`: distance graph in, rigid bodies out (HCS on Stoer–Wagner minimum cuts).
 
 use std::io::Write;
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
+use articulate::args::ClusterArgs as Args;
 use articulate::cli::{self, CliError, Output};
 use articulate_cluster::HcsParams;
 use articulate_graph::DistanceGraph;
 use clap::Parser;
-
-/// Split the distance graph into highly connected subgraphs: each is a rigid body; clusters of 3 or
-/// fewer features are noise.
-///
-/// With `--edge-list FILE` it clusters any graph given as lines `u v [w]` (`#` comments) and prints
-/// one cluster per line, space-separated vertex ids, largest first.
-#[derive(Parser)]
-#[command(name = "articulate-cluster", version, about, long_about, after_help = EXAMPLES)]
-struct Args {
-    /// Graph file from articulate-graph, or `-` for stdin.
-    #[arg(default_value = "-")]
-    input: String,
-    /// Output bodies file (default: stdout).
-    #[arg(short, long)]
-    output: Option<PathBuf>,
-    /// Cluster a plain edge list instead (`-` for stdin) and print clusters as text.
-    #[arg(long, value_name = "FILE", conflicts_with = "input")]
-    edge_list: Option<String>,
-    /// Smallest cluster kept (the paper discards 3 or fewer features).
-    #[arg(long, default_value_t = HcsParams::default().min_body_features)]
-    min_size: u32,
-    /// Also write the bodies as CSV for spreadsheets and numpy: `feature,body,x,y`, one row per
-    /// feature of the graph, `body` -1 for noise, (x, y) its frame-0 position in pixels.
-    #[arg(long, value_name = "PATH", conflicts_with = "edge_list")]
-    csv: Option<PathBuf>,
-    /// Print timings as JSON on stderr.
-    #[arg(long)]
-    stats: bool,
-    #[command(flatten)]
-    verbosity: cli::Verbosity,
-}
-
-const EXAMPLES: &str = "Examples:
-  articulate-graph scissors.tracks | articulate-cluster -o scissors.bodies
-  articulate-cluster scissors.graph -o scissors.bodies --csv bodies.csv
-  articulate-cluster --edge-list graph.txt";
 
 fn run(args: Args) -> Result<(), CliError> {
     let params = HcsParams {

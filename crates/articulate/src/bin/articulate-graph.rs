@@ -1,38 +1,12 @@
 //! `articulate-graph`: tracks in, distance graph out.
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
+use articulate::args::GraphArgs as Args;
 use articulate::cli::{self, CliError, Output};
 use articulate_graph::GraphParams;
 use clap::Parser;
-
-/// Build the distance graph: an edge between two features whose distance stays constant through
-/// the motion (tolerance derived from the measured tracking noise unless given).
-#[derive(Parser)]
-#[command(
-    name = "articulate-graph",
-    version,
-    about,
-    after_help = "Example:\n  articulate-track frames/ | articulate-graph | articulate-cluster > bodies.bin"
-)]
-struct Args {
-    /// Tracks file from articulate-track, or `-` for stdin.
-    #[arg(default_value = "-")]
-    input: String,
-    /// Output graph file (default: stdout).
-    #[arg(short, long)]
-    output: Option<PathBuf>,
-    /// Fixed distance tolerance in pixels instead of the derived one.
-    #[arg(long)]
-    tolerance: Option<f32>,
-    /// Print timings and figures as JSON on stderr.
-    #[arg(long)]
-    stats: bool,
-    #[command(flatten)]
-    verbosity: cli::Verbosity,
-}
 
 fn run(args: Args) -> Result<(), CliError> {
     let start = Instant::now();

@@ -1,38 +1,13 @@
 //! `articulate-joints`: rigid bodies in, joints out.
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
+use articulate::args::JointsArgs as Args;
 use articulate::cli::{self, CliError, Output};
 use articulate_cluster::BodySet;
 use articulate_joints::JointParams;
 use clap::Parser;
-
-/// Classify the relation of every pair of bodies: revolute, prismatic, or not connected (rigid or
-/// unobserved when they never moved relative to each other), with position or axis, confidence and
-/// the residuals behind each decision.
-#[derive(Parser)]
-#[command(
-    name = "articulate-joints",
-    version,
-    about,
-    long_about,
-    after_help = "Example:\n  articulate-cluster scissors.graph | articulate-joints | articulate-model > model.json"
-)]
-struct Args {
-    /// Bodies file from articulate-cluster, or `-` for stdin.
-    #[arg(default_value = "-")]
-    input: String,
-    /// Output joints file (default: stdout).
-    #[arg(short, long)]
-    output: Option<PathBuf>,
-    /// Print timings as JSON on stderr.
-    #[arg(long)]
-    stats: bool,
-    #[command(flatten)]
-    verbosity: cli::Verbosity,
-}
 
 fn run(args: Args) -> Result<(), CliError> {
     let bodies: BodySet = cli::read_checked(&args.input, "bodies", BodySet::validate)?;

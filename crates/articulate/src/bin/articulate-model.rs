@@ -1,43 +1,12 @@
 //! `articulate-model`: joints in, kinematic model out (JSON, URDF, DOT).
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 
+use articulate::args::ModelArgs as Args;
 use articulate::cli::{self, CliError, Output};
 use articulate_joints::JointSet;
 use articulate_model::ModelParams;
 use clap::Parser;
-
-/// Build the kinematic model of every object in the scene (the background is an object with one
-/// body): kinematic tree, Denavit–Hartenberg rows, written as the model JSON; optionally URDF and
-/// Graphviz DOT.
-#[derive(Parser)]
-#[command(
-    name = "articulate-model",
-    version,
-    about,
-    long_about,
-    after_help = "Examples:\n  articulate-joints scissors.bodies | articulate-model > model.json\n  articulate-model scissors.joints -o model.json --urdf scissors.urdf --dot scissors.dot"
-)]
-struct Args {
-    /// Joints file from articulate-joints, or `-` for stdin.
-    #[arg(default_value = "-")]
-    input: String,
-    /// Output model JSON (default: stdout).
-    #[arg(short, long)]
-    output: Option<PathBuf>,
-    /// Also write URDF here.
-    #[arg(long)]
-    urdf: Option<PathBuf>,
-    /// Also write Graphviz DOT here.
-    #[arg(long)]
-    dot: Option<PathBuf>,
-    /// Metres per pixel for the URDF (the camera is uncalibrated; default 1 mm per pixel).
-    #[arg(long, default_value_t = 0.001)]
-    scale: f64,
-    #[command(flatten)]
-    verbosity: cli::Verbosity,
-}
 
 fn run(args: Args) -> Result<(), CliError> {
     let joints: JointSet = cli::read_checked(&args.input, "joints", JointSet::validate)?;

@@ -1,189 +1,22 @@
 //! `articulate-track`: frames in, feature tracks out (streamed as frames arrive).
 
-use std::io::{self, IsTerminal, Read, Write};
-use std::path::{Path, PathBuf};
+use std::io::{self, IsTerminal, Write};
+use std::path::Path;
 use std::process::ExitCode;
 
-use articulate::cli::{self, CliError};
+use articulate::args::TrackArgs as Args;
+use articulate::cli::{self, CliError, RangedFrames};
 use articulate_format::AtomicFile;
-use articulate_track::{
-    FocusSummary, FolderSource, GrayImage, TrackError, TrackSummary, TrackerParams, Y4mSource,
-};
+use articulate_track::{FocusSummary, TrackError, TrackSummary, TrackerParams};
 use articulate_traj::TrackStreamWriter;
 use clap::Parser;
-
-/// Track the most distinctive features of a frame sequence with pyramidal Lucas–Kanade.
-///
-/// FRAMES is a folder of PNG/JPEG frames (natural name order), a `.y4m` file, or `-` for a y4m
-/// stream on stdin (as `ffmpeg -f yuv4mpegpipe -` writes it). The tracks stream is written frame
-/// by frame; with `-o PATH` it is written to a hidden partial file beside PATH and renamed when
-/// complete (a killed run leaves the partial file, which `articulate-traj recover` reads).
-#[derive(Parser)]
-#[command(name = "articulate-track", version, about, long_about, after_help = EXAMPLES)]
-struct Args {
-    /// Frames folder, `.y4m` file, or `-` (y4m on stdin).
-    frames: String,
-    /// Output tracks file (default: stdout).
-    #[arg(short, long)]
-    output: Option<PathBuf>,
-    /// Number of features to detect.
-    #[arg(long, default_value_t = TrackerParams::default().max_features)]
-    max_features: usize,
-    /// Re-detect features where they were lost (new ids), every 10 frames.
-    #[arg(long)]
-    redetect: bool,
-    /// Track only the scene's features, without the focus pass that adds features where the
-    /// first pass saw motion (the focus pass reads the frames twice, so stdin never has it).
-    #[arg(long)]
-    no_focus: bool,
-    /// Track only frames A to B-1 of the source (`A..B`, or `A..` to the end; 0-based). Frame 0
-    /// of the tracks is frame A of the source.
-    #[arg(long = "frames", value_name = "A..B", value_parser = parse_range)]
-    range: Option<FrameRange>,
-    /// Print timings per step as JSON on stderr.
-    #[arg(long)]
-    stats: bool,
-    #[command(flatten)]
-    verbosity: cli::Verbosity,
-}
-
-/// A range of source frames, `start..end` (end exclusive, `None`: to the end).
-#[derive(Clone, Copy, Debug)]
-struct FrameRange {
-    start: usize,
-    end: Option<usize>,
-}
-
-fn parse_range(text: &str) -> Result<FrameRange, String> {
-    let bad = || format!("{text:?} is not a frame range A..B (or A..) with A < B");
-    let (a, b) = text.split_once("..").ok_or_else(bad)?;
-    let start: usize = a.trim().parse().map_err(|_| bad())?;
-    let end = match b.trim() {
-        "" => None,
-        b => Some(b.parse::<usize>().map_err(|_| bad())?),
-    };
-    if end.is_some_and(|e| e <= start) {
-        return Err(bad());
-    }
-    Ok(FrameRange { start, end })
-}
-
-/// The frames of a source within a range: the frames before it are read and dropped (a stream
-/// cannot seek), the ones after it are not read.
-struct Ranged {
-    source: Source,
-    skip: usize,
-    left: Option<usize>,
-}
-
-impl Ranged {
-    fn new(source: Source, range: Option<FrameRange>) -> Ranged {
-        let r = range.unwrap_or(FrameRange {
-            start: 0,
-            end: None,
-        });
-        Ranged {
-            source,
-            skip: r.start,
-            left: r.end.map(|e| e - r.start),
-        }
-    }
-    fn len(&self) -> Option<usize> {
-        self.source.len().map(|n| {
-            let n = n.saturating_sub(self.skip);
-            self.left.map_or(n, |l| n.min(l))
-        })
-    }
-}
-
-impl Iterator for Ranged {
-    type Item = Result<GrayImage, TrackError>;
-    fn next(&mut self) -> Option<Self::Item> {
-        while self.skip > 0 {
-            self.skip -= 1;
-            if let Err(e) = self.source.next()? {
-                return Some(Err(e));
-            }
-        }
-        match &mut self.left {
-            Some(0) => None,
-            Some(n) => {
-                *n -= 1;
-                self.source.next()
-            }
-            None => self.source.next(),
-        }
-    }
-}
-
-const EXAMPLES: &str = "Examples:
-  articulate-track frames/ -o scissors.tracks
-  ffmpeg -i clip.mp4 -f yuv4mpegpipe - | articulate-track - -o clip.tracks
-  articulate-track frames/ | articulate-graph | articulate-cluster | articulate-joints | articulate-model > model.json";
-
-enum Source {
-    Folder(FolderSource),
-    Y4m(Y4mSource<Box<dyn Read>>),
-}
-
-impl Iterator for Source {
-    type Item = Result<GrayImage, TrackError>;
-    fn next(&mut self) -> Option<Self::Item> {
-        match self {
-            Source::Folder(f) => f.next(),
-            Source::Y4m(y) => y.read_frame().transpose(),
-        }
-    }
-}
-
-impl Source {
-    /// Number of frames, when known before reading them (a folder).
-    fn len(&self) -> Option<usize> {
-        match self {
-            Source::Folder(f) => Some(f.len()),
-            Source::Y4m(_) => None,
-        }
-    }
-}
-
-fn open_source(frames: &str) -> Result<(Source, u32, u32), CliError> {
-    if frames == "-" {
-        if io::stdin().is_terminal() {
-            return Err(CliError::Usage(
-                "FRAMES is `-` but stdin is a terminal: pipe a y4m stream in".into(),
-            ));
-        }
-        let y = Y4mSource::new(
-            Box::new(io::BufReader::new(io::stdin())) as Box<dyn Read>,
-            "<stdin>",
-        )
-        .map_err(CliError::input)?;
-        let (w, h) = y.dimensions();
-        return Ok((Source::Y4m(y), w, h));
-    }
-    let p = Path::new(frames);
-    if p.is_dir() {
-        let f = FolderSource::open(p).map_err(CliError::input)?;
-        let (w, h) = f.dimensions().map_err(CliError::input)?;
-        return Ok((Source::Folder(f), w, h));
-    }
-    if !p.exists() {
-        return Err(CliError::Input(format!("{frames}: no such folder or file")));
-    }
-    let file = std::fs::File::open(p)
-        .map_err(|e| CliError::Input(format!("{frames}: cannot open: {e}")))?;
-    let y = Y4mSource::new(Box::new(io::BufReader::new(file)) as Box<dyn Read>, frames)
-        .map_err(CliError::input)?;
-    let (w, h) = y.dimensions();
-    Ok((Source::Y4m(y), w, h))
-}
 
 /// Track `source` into a tracks stream on `w` (reopening `args.frames` for the focus pass); a failure
 /// to write names the output (a closed pipe is success, see `cli`), any other failure is the
 /// input's.
 fn track_into<W: Write>(
     w: W,
-    source: Ranged,
+    source: RangedFrames,
     args: &Args,
     params: &TrackerParams,
     header: &articulate_traj::TrackHeader,
@@ -193,13 +26,7 @@ fn track_into<W: Write>(
     let mut progress = cli::TrackProgress::new(&args.verbosity, source.len());
     let mut on_frame = |s: &articulate_track::FrameStats| progress.frame(s);
     let mut stream = TrackStreamWriter::new(w, header).map_err(problem)?;
-    let mut first = Some(source);
-    let open = || match first.take() {
-        Some(s) => Ok(s),
-        None => open_source(&args.frames)
-            .map(|(s, _, _)| Ranged::new(s, args.range))
-            .map_err(|e| TrackError::Image(e.to_string())),
-    };
+    let open = cli::reopener(&args.frames, args.range, source);
     let (summary, focus) =
         articulate_track::track_frames_focused(open, params, &mut stream, Some(&mut on_frame))
             .map_err(|e| match e {
@@ -220,9 +47,10 @@ fn run(args: Args) -> Result<(), CliError> {
     params
         .validate()
         .map_err(|e| CliError::Usage(e.to_string()))?;
-    let (source, w, h) = open_source(&args.frames)?;
-    let source = Ranged::new(source, args.range);
-    if source.len() == Some(0) {
+    let (source, w, h) = cli::open_frames(&args.frames)?;
+    params.region = args.detection.region(&args.frames, w, h)?;
+    let source = RangedFrames::new(source, args.range);
+    if source.is_empty() {
         return Err(CliError::Input(format!(
             "{}: --frames selects none of its frames",
             args.frames
@@ -234,17 +62,11 @@ fn run(args: Args) -> Result<(), CliError> {
         height = h,
         frames = ?source.len(),
         focus = params.focus.enabled,
+        roi = ?args.detection.roi,
+        mask = ?args.detection.mask,
         "tracking"
     );
-    let source_name = match args.range {
-        Some(r) => format!(
-            "{} [frames {}..{}]",
-            args.frames,
-            r.start,
-            r.end.map_or(String::new(), |e| e.to_string())
-        ),
-        None => args.frames.clone(),
-    };
+    let source_name = cli::frames_name(&args.frames, args.range);
     let header = articulate_track::tracks_header(w, h, &source_name, &params);
     let out_name = args
         .output

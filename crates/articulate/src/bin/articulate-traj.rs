@@ -1,75 +1,11 @@
 //! `articulate-traj`: inspect, export and recover tracks files written by `articulate-track`.
 
 use std::io::Write;
-use std::path::PathBuf;
 use std::process::ExitCode;
 
+use articulate::args::{ExportFormat, TrajArgs as Args, TrajCommand as Command};
 use articulate::cli::{self, CliError, Output};
-use clap::{Parser, Subcommand, ValueEnum};
-
-/// Inspect, export and recover feature-tracks files.
-#[derive(Parser)]
-#[command(name = "articulate-traj", version, about, after_help = EXAMPLES)]
-struct Args {
-    #[command(subcommand)]
-    command: Command,
-    #[command(flatten)]
-    verbosity: cli::Verbosity,
-}
-
-const EXAMPLES: &str = "Examples:
-  articulate-traj info scissors.tracks
-  articulate-traj export scissors.tracks --format csv -o tracks.csv
-  articulate-traj recover .scissors.tracks.partial-1234 -o scissors.tracks";
-
-#[derive(Subcommand)]
-enum Command {
-    /// Summarise a tracks file (frames, features, how tracks ended); `--json` for scripts.
-    #[command(
-        after_help = "Examples:\n  articulate-traj info scissors.tracks\n  articulate-track frames/ | articulate-traj info --json"
-    )]
-    Info {
-        /// Tracks file, or `-` for stdin.
-        #[arg(default_value = "-")]
-        input: String,
-        /// Print the summary as JSON.
-        #[arg(long)]
-        json: bool,
-    },
-    /// Export tracks as CSV (`id,frame,x,y,status`) or JSON.
-    #[command(
-        after_help = "Examples:\n  articulate-traj export scissors.tracks -o tracks.csv\n  articulate-traj export scissors.tracks --format json -o tracks.json"
-    )]
-    Export {
-        /// Tracks file, or `-` for stdin.
-        #[arg(default_value = "-")]
-        input: String,
-        /// Output format.
-        #[arg(long, value_enum, default_value_t = ExportFormat::Csv)]
-        format: ExportFormat,
-        /// Output file (default: stdout).
-        #[arg(short, long)]
-        output: Option<PathBuf>,
-    },
-    /// Rewrite a cut-off tracks stream (a killed tracker's partial file) as a complete file holding
-    /// every complete frame.
-    #[command(
-        after_help = "Example:\n  articulate-traj recover .scissors.tracks.partial-1234 -o scissors.tracks"
-    )]
-    Recover {
-        /// The cut-off tracks file.
-        input: String,
-        /// Output file.
-        #[arg(short, long)]
-        output: PathBuf,
-    },
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum ExportFormat {
-    Csv,
-    Json,
-}
+use clap::Parser;
 
 fn read(input: &str) -> Result<articulate_traj::ReadTracks, CliError> {
     let mut r = cli::open_input(input)?;
