@@ -268,6 +268,94 @@ pub fn structure_table(trials: &[Trial]) -> String {
     s
 }
 
+/// Lower edges of the confidence bins of [`reliability_rows`].
+pub const CONFIDENCE_BINS: [f64; 6] = [0.0, 0.5, 0.7, 0.9, 0.99, 0.999];
+
+/// One confidence bin of [`reliability_table`]: the joints reported with a confidence in
+/// `[low, high)` (the last bin includes 1) and how many of them are right.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ReliabilityRow {
+    /// Lower edge of the bin.
+    pub low: f64,
+    /// Upper edge.
+    pub high: f64,
+    /// Joints reported in it.
+    pub joints: usize,
+    /// Their mean confidence.
+    pub mean_confidence: f64,
+    /// How many are right (a true joint of that type between the right links).
+    pub correct: usize,
+}
+
+/// Reliability of the reported confidences over all trials: per bin of [`CONFIDENCE_BINS`], the
+/// joints reported, their mean confidence and the fraction right. A calibrated confidence has
+/// the fraction right equal to the mean confidence in every bin.
+pub fn reliability_rows(trials: &[Trial]) -> Vec<ReliabilityRow> {
+    let verdicts: Vec<&crate::score::JointVerdict> = trials
+        .iter()
+        .filter_map(|t| t.score.as_ref())
+        .flat_map(|s| &s.joints)
+        .collect();
+    CONFIDENCE_BINS
+        .iter()
+        .enumerate()
+        .map(|(i, &low)| {
+            let high = CONFIDENCE_BINS.get(i + 1).copied().unwrap_or(1.0);
+            let last = i + 1 == CONFIDENCE_BINS.len();
+            let inside: Vec<&&crate::score::JointVerdict> = verdicts
+                .iter()
+                .filter(|v| v.confidence >= low && (v.confidence < high || last))
+                .collect();
+            let n = inside.len();
+            ReliabilityRow {
+                low,
+                high,
+                joints: n,
+                mean_confidence: if n > 0 {
+                    inside.iter().map(|v| v.confidence).sum::<f64>() / n as f64
+                } else {
+                    f64::NAN
+                },
+                correct: inside.iter().filter(|v| v.correct).count(),
+            }
+        })
+        .collect()
+}
+
+/// Markdown reliability table of the reported joints' confidences ([`reliability_rows`]), and
+/// the true joints no reported joint matched.
+pub fn reliability_table(trials: &[Trial]) -> String {
+    let mut s = String::from(
+        "| confidence | joints reported | mean confidence | right | fraction right |\n|---|---|---|---|---|\n",
+    );
+    for r in reliability_rows(trials) {
+        if r.joints == 0 {
+            s += &format!("| [{:.3}, {:.3}) | 0 | – | – | – |\n", r.low, r.high);
+            continue;
+        }
+        s += &format!(
+            "| [{:.3}, {} | {} | {:.4} | {} | {:.3} |\n",
+            r.low,
+            if r.high >= 1.0 {
+                "1]".to_string()
+            } else {
+                format!("{:.3})", r.high)
+            },
+            r.joints,
+            r.mean_confidence,
+            r.correct,
+            r.correct as f64 / r.joints as f64
+        );
+    }
+    let missed: usize = trials
+        .iter()
+        .filter_map(|t| t.score.as_ref())
+        .map(|s| s.problems.iter().filter(|p| p.starts_with("missed ")).count())
+        .sum();
+    s += &format!("\nTrue joints no reported joint matched: {missed}.\n");
+    s
+}
+
 /// The figures of one row of [`task_table`].
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct TaskRow {
@@ -332,4 +420,57 @@ pub fn task_table(trials: &[Trial], tolerance_deg: f64) -> String {
         );
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::score::{JointVerdict, TrialScore};
+
+    fn trial(joints: &[(f64, bool)], missed: usize) -> Trial {
+        Trial {
+            object: "x".into(),
+            seed: 0,
+            score: Some(TrialScore {
+                structure_correct: missed == 0 && joints.iter().all(|j| j.1),
+                problems: (0..missed).map(|k| format!("missed joint {k}")).collect(),
+                revolute_errors_px: Vec::new(),
+                prismatic_axis_errors_deg: Vec::new(),
+                body_labels: Vec::new(),
+                body_features: Vec::new(),
+                joints: joints
+                    .iter()
+                    .map(|&(confidence, correct)| JointVerdict {
+                        kind: "revolute".into(),
+                        confidence,
+                        correct,
+                    })
+                    .collect(),
+            }),
+            error: None,
+            complete_features: 0,
+            pipeline_s: 0.0,
+            task: None,
+        }
+    }
+
+    #[test]
+    fn reliability_bins_count_joints_and_the_right_ones() {
+        let trials = [
+            trial(&[(1.0, true), (0.95, false), (0.6, true)], 1),
+            trial(&[(0.9995, true), (0.95, true), (0.2, false)], 2),
+        ];
+        let rows = reliability_rows(&trials);
+        let by_low = |low: f64| rows.iter().find(|r| r.low == low).unwrap();
+        assert_eq!((by_low(0.0).joints, by_low(0.0).correct), (1, 0));
+        assert_eq!((by_low(0.5).joints, by_low(0.5).correct), (1, 1));
+        assert_eq!((by_low(0.7).joints, by_low(0.7).correct), (0, 0));
+        assert_eq!((by_low(0.9).joints, by_low(0.9).correct), (2, 1));
+        assert!((by_low(0.9).mean_confidence - 0.95).abs() < 1e-12);
+        // The last bin holds confidence 1 exactly.
+        assert_eq!((by_low(0.999).joints, by_low(0.999).correct), (2, 2));
+        let table = reliability_table(&trials);
+        assert!(table.contains("True joints no reported joint matched: 3."));
+        assert!(table.contains("| [0.999, 1] | 2 | 0.9998 | 2 | 1.000 |"), "{table}");
+    }
 }

@@ -672,13 +672,18 @@ fn run(args: Args) -> Result<(), CliError> {
                     "trials": trials.len(),
                     "seeds": {"first": first_seed, "per_object": seeds},
                     "objects": eval::structure_rows(&trials),
+                    "reliability": eval::reliability_rows(&trials),
                     "task": task.then(|| eval::task_rows(&trials, TASK_TOLERANCE_DEG)),
                     "target_deg": task.then_some(angle),
                     "seconds": start.elapsed().as_secs_f64(),
                     "trials_file": path_json(trials_file.as_deref()),
                 }));
             }
-            let mut text = format!("\n{}", eval::structure_table(&trials));
+            let mut text = format!(
+                "\n{}\nReliability of the joints' confidence:\n\n{}",
+                eval::structure_table(&trials),
+                eval::reliability_table(&trials)
+            );
             if task {
                 text += &format!("\n{}", eval::task_table(&trials, TASK_TOLERANCE_DEG));
             }

@@ -79,6 +79,20 @@ pub struct TrialScore {
     pub body_labels: Vec<BodyLabel>,
     /// Features per model body.
     pub body_features: Vec<usize>,
+    /// Every joint the model reports, in model order: its confidence and whether it is right.
+    pub joints: Vec<JointVerdict>,
+}
+
+/// One reported joint against the truth (for the reliability of the confidence).
+#[derive(Clone, Debug, Serialize)]
+pub struct JointVerdict {
+    /// `"revolute"` or `"prismatic"`.
+    pub kind: String,
+    /// The confidence the model gives it.
+    pub confidence: f64,
+    /// It is a true joint of that type between the two true links its bodies are (the first
+    /// model joint matched to a true joint; a second one to the same joint is wrong).
+    pub correct: bool,
 }
 
 fn f64s(v: &serde_json::Value) -> Option<[f64; 2]> {
@@ -144,6 +158,7 @@ pub fn score_model(
     }
     // Joints.
     let mut matched = vec![false; truth.joints.len()];
+    let mut verdicts = Vec::new();
     let mut revolute_errors_px = Vec::new();
     let mut prismatic_axis_errors_deg = Vec::new();
     for j in model["joints"].as_array().unwrap_or(&empty) {
@@ -151,8 +166,14 @@ pub fn score_model(
         let pair = j["bodies"]
             .as_array()
             .and_then(|b| Some((b.first()?.as_u64()? as usize, b.get(1)?.as_u64()? as usize)));
+        let mut verdict = JointVerdict {
+            kind: kind.to_string(),
+            confidence: j["confidence"].as_f64().unwrap_or(f64::NAN),
+            correct: false,
+        };
         let Some((a, b)) = pair else {
             problems.push("a joint without two bodies".into());
+            verdicts.push(verdict);
             continue;
         };
         let (la, lb) = (
@@ -170,6 +191,7 @@ pub fn score_model(
         match found {
             Some(k) if !matched[k] => {
                 matched[k] = true;
+                verdict.correct = true;
                 let t = &truth.joints[k];
                 match t.kind {
                     JointKind::Revolute => {
@@ -194,6 +216,7 @@ pub fn score_model(
                 "extra {kind} joint between bodies {a} ({la:?}) and {b} ({lb:?})"
             )),
         }
+        verdicts.push(verdict);
     }
     for (k, m) in matched.iter().enumerate() {
         if !m {
@@ -211,6 +234,7 @@ pub fn score_model(
         prismatic_axis_errors_deg,
         body_labels: labels,
         body_features,
+        joints: verdicts,
     }
 }
 
