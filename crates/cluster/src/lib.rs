@@ -240,11 +240,7 @@ pub fn cluster_graph(graph: DistanceGraph, params: &HcsParams) -> Result<BodySet
     }
     if params.drop_drifting {
         let tol = graph.tolerance.tolerance_px;
-        let motion: Vec<Motion> = graph
-            .features
-            .iter()
-            .map(|f| Motion::of(&f.positions, tol))
-            .collect();
+        let motion: Vec<Motion> = articulate_graph::motions(&graph.features, tol);
         let (kept, drifting): (Vec<_>, Vec<_>) =
             std::mem::take(&mut c.clusters).into_iter().partition(|cl| {
                 let still = cl

@@ -207,8 +207,9 @@ pub const STATIC_MOVING_MULTIPLE: f32 = 3.0;
 /// object moves a little in front of a large static background, and each is an edge from the
 /// object into the background; a body's features near its centre of rotation, which travel little,
 /// collect so many that the minimum cut peels the body apart feature by feature instead of cutting
-/// it off. So static features are joined only to static features. With a moving camera nothing is
-/// static and the rule does nothing; a body that never moved is, rightly, part of the background.
+/// it off. So static features are joined only to static features. A body that never moved is,
+/// rightly, part of the background. With a moving camera "static" means "moving with the
+/// background": [`motions`] measures the travel from the background's motion.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Motion {
     /// Stayed within one tolerance of its frame-0 position.
@@ -227,6 +228,12 @@ impl Motion {
             .iter()
             .map(|p| (p[0] - p0[0]).hypot(p[1] - p0[1]))
             .fold(0.0f32, f32::max);
+        Motion::from_travel(travel, tolerance_px)
+    }
+
+    /// The class of a feature that travelled at most `travel` pixels from where it would be had
+    /// it not moved.
+    pub fn from_travel(travel: f32, tolerance_px: f32) -> Motion {
         if travel <= tolerance_px {
             Motion::Static
         } else if travel > STATIC_MOVING_MULTIPLE * tolerance_px {
@@ -239,6 +246,153 @@ impl Motion {
     pub fn compatible(self, other: Motion) -> bool {
         (self == Motion::Static) == (other == Motion::Static)
     }
+}
+
+/// Feature pairs tried as hypotheses of the background's motion by [`motions`].
+pub const BACKGROUND_HYPOTHESES: usize = 64;
+
+/// The motion class of every feature ([`Motion::of`]), measured against the background's motion
+/// when the camera moved.
+///
+/// [`Motion`]'s rule rests on "static" meaning "moves with the image frame". A camera that
+/// drifts by about the tolerance breaks it: part of the table stays within the tolerance of its
+/// frame-0 position and part does not, and the rule would cut the table in two. So the
+/// background's motion is estimated first — the rigid motion, frame by frame, carrying the most
+/// features within the tolerance in every frame (hypotheses from [`BACKGROUND_HYPOTHESES`] rigid
+/// feature pairs far apart, taken in a fixed order; refitted by least squares on its inliers; the
+/// background is the largest rigid body in view) — and a feature's travel is measured from where
+/// that motion carries its frame-0 position. When the background's motion moves no point of the
+/// features' extent by more than half the tolerance, the camera is taken as still and the classes
+/// are exactly [`Motion::of`]'s.
+pub fn motions(features: &[FeatureTrack], tolerance_px: f32) -> Vec<Motion> {
+    let plain = || {
+        features
+            .iter()
+            .map(|f| Motion::of(&f.positions, tolerance_px))
+            .collect()
+    };
+    let n = features.len();
+    let frames = features.first().map_or(0, |f| f.positions.len());
+    if n < 3 || frames < 2 || !(tolerance_px > 0.0) {
+        return plain();
+    }
+    let tol = tolerance_px as f64;
+    let p = |i: usize, k: usize| {
+        let q = features[i].positions[k];
+        [q[0] as f64, q[1] as f64]
+    };
+    // Rigid motion per frame from frame 0: (cos, sin, tx, ty).
+    type Motion2 = Vec<[f64; 4]>;
+    let carry = |m: &[f64; 4], q: [f64; 2]| {
+        [
+            m[0] * q[0] - m[1] * q[1] + m[2],
+            m[1] * q[0] + m[0] * q[1] + m[3],
+        ]
+    };
+    let inliers = |m: &Motion2| -> Vec<usize> {
+        (0..n)
+            .filter(|&i| {
+                let q0 = p(i, 0);
+                (1..frames).all(|k| {
+                    let c = carry(&m[k], q0);
+                    let q = p(i, k);
+                    (c[0] - q[0]).hypot(c[1] - q[1]) <= tol
+                })
+            })
+            .collect()
+    };
+    let from_pair = |a: usize, b: usize| -> Motion2 {
+        let (a0, b0) = (p(a, 0), p(b, 0));
+        let v0 = [b0[0] - a0[0], b0[1] - a0[1]];
+        (0..frames)
+            .map(|k| {
+                let (ak, bk) = (p(a, k), p(b, k));
+                let vk = [bk[0] - ak[0], bk[1] - ak[1]];
+                let th = (v0[0] * vk[1] - v0[1] * vk[0]).atan2(v0[0] * vk[0] + v0[1] * vk[1]);
+                let (sn, cs) = th.sin_cos();
+                [
+                    cs,
+                    sn,
+                    ak[0] - (cs * a0[0] - sn * a0[1]),
+                    ak[1] - (sn * a0[0] + cs * a0[1]),
+                ]
+            })
+            .collect()
+    };
+    let fit = |members: &[usize]| -> Motion2 {
+        let m = members.len() as f64;
+        (0..frames)
+            .map(|k| {
+                let (mut c0, mut ck) = ([0.0f64; 2], [0.0f64; 2]);
+                for &i in members {
+                    let (a, b) = (p(i, 0), p(i, k));
+                    c0 = [c0[0] + a[0] / m, c0[1] + a[1] / m];
+                    ck = [ck[0] + b[0] / m, ck[1] + b[1] / m];
+                }
+                let (mut dt, mut cr) = (0.0, 0.0);
+                for &i in members {
+                    let (a, b) = (p(i, 0), p(i, k));
+                    let (x, y) = ([a[0] - c0[0], a[1] - c0[1]], [b[0] - ck[0], b[1] - ck[1]]);
+                    dt += x[0] * y[0] + x[1] * y[1];
+                    cr += x[0] * y[1] - x[1] * y[0];
+                }
+                let (sn, cs) = cr.atan2(dt).sin_cos();
+                [
+                    cs,
+                    sn,
+                    ck[0] - (cs * c0[0] - sn * c0[1]),
+                    ck[1] - (sn * c0[0] + cs * c0[1]),
+                ]
+            })
+            .collect()
+    };
+    // Hypotheses: feature i with the one half the list away, for evenly spaced i.
+    let mut best: Vec<usize> = Vec::new();
+    let step = (n / BACKGROUND_HYPOTHESES).max(1);
+    for i in (0..n).step_by(step).take(BACKGROUND_HYPOTHESES) {
+        let j = (i + n / 2) % n;
+        if i == j || pair_range(&features[i].positions, &features[j].positions) > tolerance_px {
+            continue;
+        }
+        let inl = inliers(&from_pair(i, j));
+        if inl.len() > best.len() {
+            best = inl;
+        }
+    }
+    if best.len() < 3 {
+        return plain();
+    }
+    let background = fit(&best);
+    // Still camera: the motion moves no corner of the features' extent by half the tolerance.
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for i in 0..n {
+        let q = p(i, 0);
+        lo = [lo[0].min(q[0]), lo[1].min(q[1])];
+        hi = [hi[0].max(q[0]), hi[1].max(q[1])];
+    }
+    let corners = [lo, hi, [lo[0], hi[1]], [hi[0], lo[1]]];
+    let still = background.iter().all(|m| {
+        corners.iter().all(|&c| {
+            let q = carry(m, c);
+            (q[0] - c[0]).hypot(q[1] - c[1]) <= 0.5 * tol
+        })
+    });
+    if still {
+        return plain();
+    }
+    (0..n)
+        .map(|i| {
+            let q0 = p(i, 0);
+            let travel = (0..frames)
+                .map(|k| {
+                    let c = carry(&background[k], q0);
+                    let q = p(i, k);
+                    (c[0] - q[0]).hypot(c[1] - q[1])
+                })
+                .fold(0.0f64, f64::max) as f32;
+            Motion::from_travel(travel, tolerance_px)
+        })
+        .collect()
 }
 
 /// Features whose motion is fitted around each feature (see [`LocalMotion`]).
@@ -439,10 +593,7 @@ pub fn build_graph(tracks: &TrackSet, params: &GraphParams) -> Result<DistanceGr
     };
     let n = features.len();
     let tol = tolerance.tolerance_px;
-    let motion: Vec<Motion> = features
-        .iter()
-        .map(|f| Motion::of(&f.positions, tol))
-        .collect();
+    let motion: Vec<Motion> = motions(&features, tol);
     let local: Vec<Option<LocalMotion>> = (0..n)
         .into_par_iter()
         .map(|i| LocalMotion::of(&features, i, tol))
@@ -613,5 +764,60 @@ mod tests {
         }
         let g = build_graph(&b.build(), &GraphParams::default()).unwrap();
         assert_eq!((g.features.len(), g.edges.len()), (1, 0));
+    }
+
+    /// A background grid seen by a camera that drifts `drift` px (and turns a little) over 40
+    /// frames, and a small body sliding across it.
+    fn drifting(drift: f32) -> Vec<FeatureTrack> {
+        let mut out = Vec::new();
+        let mut id = 0;
+        for gx in 0..12 {
+            for gy in 0..8 {
+                let p0 = [20.0 + 50.0 * gx as f32, 20.0 + 55.0 * gy as f32];
+                let positions = (0..40)
+                    .map(|f| {
+                        let e = f as f32 / 39.0;
+                        let th = 0.0008 * drift * e;
+                        let (sn, cs) = th.sin_cos();
+                        [
+                            cs * p0[0] - sn * p0[1] + drift * e,
+                            sn * p0[0] + cs * p0[1] + 0.5 * drift * e,
+                        ]
+                    })
+                    .collect();
+                out.push(FeatureTrack { id, positions });
+                id += 1;
+            }
+        }
+        for k in 0..6 {
+            let p0 = [300.0 + 6.0 * k as f32, 200.0 + 4.0 * (k % 2) as f32];
+            let positions = (0..40).map(|f| [p0[0] + f as f32, p0[1]]).collect();
+            out.push(FeatureTrack { id, positions });
+            id += 1;
+        }
+        out
+    }
+
+    #[test]
+    fn a_drifting_camera_leaves_the_background_one_static_class() {
+        // Drift of 2.5 px against a 1 px tolerance: measured from frame 0, the grid's features
+        // travel 2.5-3.3 px (none static); measured from the background's motion, all are still.
+        let f = drifting(2.5);
+        let plain: Vec<Motion> = f.iter().map(|t| Motion::of(&t.positions, 1.0)).collect();
+        assert!(plain[..96].iter().all(|m| *m != Motion::Static));
+        let m = motions(&f, 1.0);
+        assert!(m[..96].iter().all(|m| *m == Motion::Static), "{m:?}");
+        assert!(m[96..].iter().all(|m| *m == Motion::Moving));
+        // A drift of about the tolerance splits the grid when measured from frame 0 (the case the
+        // compensation exists for) ...
+        let f = drifting(0.8);
+        let plain: Vec<Motion> = f.iter().map(|t| Motion::of(&t.positions, 1.0)).collect();
+        let still = plain[..96].iter().filter(|m| **m == Motion::Static).count();
+        assert!(still > 0 && still < 96, "{still}");
+        assert!(motions(&f, 1.0)[..96].iter().all(|m| *m == Motion::Static));
+        // ... and a still camera gives exactly the plain classes.
+        let f = drifting(0.0);
+        let plain: Vec<Motion> = f.iter().map(|t| Motion::of(&t.positions, 1.0)).collect();
+        assert_eq!(motions(&f, 1.0), plain);
     }
 }

@@ -33,8 +33,8 @@
 mod build;
 
 pub use build::{
-    build_graph, derive_tolerance, distance_ranges, Motion, Tolerance, MOVING_MIN_PX,
-    RIGID_NEIGHBOURS, STATIC_MOVING_MULTIPLE,
+    build_graph, derive_tolerance, distance_ranges, motions, Motion, Tolerance,
+    BACKGROUND_HYPOTHESES, MOVING_MIN_PX, RIGID_NEIGHBOURS, STATIC_MOVING_MULTIPLE,
 };
 
 use articulate_format::{Kind, Payload};
