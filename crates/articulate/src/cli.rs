@@ -621,6 +621,31 @@ pub fn frame_rgb(
     Ok(grey_to_rgb(&grey))
 }
 
+/// The frames `input` names within `range`, in order, for drawing on: in colour from image
+/// files, grey from a y4m stream. Reads one frame at a time.
+pub fn frames_rgb(
+    input: &str,
+    range: Option<FrameRange>,
+) -> Result<Box<dyn Iterator<Item = Result<image::RgbImage, CliError>>>, CliError> {
+    let (source, _, _) = open_frames(input)?;
+    if let Some(files) = source.files() {
+        let start = range.map_or(0, |r| r.start);
+        let end = range
+            .and_then(|r| r.end)
+            .unwrap_or(files.len())
+            .min(files.len());
+        let files: Vec<PathBuf> = files.get(start..end).unwrap_or(&[]).to_vec();
+        return Ok(Box::new(files.into_iter().map(|file| {
+            image::open(&file)
+                .map(|i| i.to_rgb8())
+                .map_err(|e| CliError::Input(format!("{}: {e}", file.display())))
+        })));
+    }
+    Ok(Box::new(RangedFrames::new(source, range).map(|g| {
+        g.map(|g| grey_to_rgb(&g)).map_err(CliError::input)
+    })))
+}
+
 /// A grey frame as an RGB image (for drawing on).
 pub fn grey_to_rgb(grey: &articulate_track::GrayImage) -> image::RgbImage {
     image::DynamicImage::ImageLuma8(grey.to_luma8()).to_rgb8()

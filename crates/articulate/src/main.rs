@@ -163,7 +163,7 @@ enum Command {
     },
     /// Draw a learned scene on a frame: bodies, joints (Figs. 6–7 of the paper).
     #[command(
-        after_help = "Examples:\n  articulate render frames/ --joints stages/joints.bin -o overlay.png\n  articulate render frames/ --joints stages/joints.bin --frame 0 --trails -o trails.png"
+        after_help = "Examples:\n  articulate render frames/ --joints stages/joints.bin -o overlay.png\n  articulate render frames/ --joints stages/joints.bin --frame 0 --trails -o trails.png\n  articulate render frames/ --joints stages/joints.bin --gif interaction.gif --sequence interaction/"
     )]
     Render {
         /// Frames the scene was learned from: a folder, a quoted pattern (`'frames/*.png'`), a
@@ -184,8 +184,16 @@ enum Command {
         #[arg(long)]
         trails: bool,
         /// Output PNG.
-        #[arg(short, long)]
-        output: PathBuf,
+        #[arg(short, long, required_unless_present_any = ["sequence", "gif"])]
+        output: Option<PathBuf>,
+        /// Also draw every frame of the learned scene, with trails up to it, as
+        /// DIR/frame_0000.png, frame_0001.png, ... (the whole interaction).
+        #[arg(long, value_name = "DIR")]
+        sequence: Option<PathBuf>,
+        /// Also write the whole interaction, with trails, as an animated GIF (10 frames per
+        /// second).
+        #[arg(long, value_name = "PATH")]
+        gif: Option<PathBuf>,
     },
     /// Print a shell completion script for `articulate` (or a stage binary, or all) on stdout.
     #[command(after_help = COMPLETIONS_EXAMPLES)]
@@ -220,6 +228,55 @@ fn write_png(path: &Path, img: &image::RgbImage) -> Result<(), CliError> {
     let bytes = articulate_sim::encode_png(img, path).map_err(CliError::input)?;
     articulate_format::write_atomic(path, |w| w.write_all(&bytes))
         .map_err(|e| CliError::io(&path.display().to_string(), e))
+}
+
+/// Every frame of a learned scene with its overlay and trails: one PNG per frame in `sequence`,
+/// and/or one animated GIF.
+fn render_interaction(
+    frames: &str,
+    range: Option<FrameRange>,
+    js: &articulate_joints::JointSet,
+    sequence: Option<&Path>,
+    gif: Option<&Path>,
+) -> Result<(), CliError> {
+    draw_interaction(frames, cli::frames_rgb(frames, range)?, js, sequence, gif)
+}
+
+/// [`render_interaction`] on frames in hand (`source` names them in errors).
+fn draw_interaction(
+    source: &str,
+    frames: impl Iterator<Item = Result<image::RgbImage, CliError>>,
+    js: &articulate_joints::JointSet,
+    sequence: Option<&Path>,
+    gif: Option<&Path>,
+) -> Result<(), CliError> {
+    let n = js.bodies.graph.frames as usize;
+    if let Some(dir) = sequence {
+        mkdir(dir)?;
+    }
+    let mut anim = gif.map(|_| render::GifWriter::new());
+    let mut drawn = 0;
+    for (k, img) in frames.take(n).enumerate() {
+        let img = render::draw(&img?, &render::overlay_from_joints(js, k, true));
+        if let Some(dir) = sequence {
+            write_png(&dir.join(format!("frame_{k:04}.png")), &img)?;
+        }
+        if let Some(a) = anim.as_mut() {
+            a.push(&img).map_err(CliError::input)?;
+        }
+        drawn += 1;
+    }
+    if drawn < n {
+        return Err(CliError::Input(format!(
+            "{source}: has {drawn} frames, the learned scene {n}"
+        )));
+    }
+    if let (Some(path), Some(a)) = (gif, anim) {
+        let bytes = a.finish();
+        articulate_format::write_atomic(path, |w| w.write_all(&bytes))
+            .map_err(|e| CliError::io(&path.display().to_string(), e))?;
+    }
+    Ok(())
 }
 
 fn mkdir(p: &Path) -> Result<(), CliError> {
@@ -416,6 +473,13 @@ fn demo(
             &render::overlay_from_joints(&out.joints, last, true),
         ),
     )?;
+    draw_interaction(
+        &frames_dir.display().to_string(),
+        recording.frames.iter().cloned().map(Ok),
+        &out.joints,
+        None,
+        Some(&out_dir.join("exploration.gif")),
+    )?;
     // The task.
     let outcome = task::reach_angle(
         &mut scene,
@@ -430,6 +494,7 @@ fn demo(
         "model.dot",
         "overlay.png",
         "trails.png",
+        "exploration.gif",
     ];
     if let Some(first) = outcome.pushes.first() {
         written.push("plan.png");
@@ -489,7 +554,7 @@ fn demo(
         outcome.pushes.len(),
         outcome.reason.as_ref().map_or(String::new(), |r| format!("; stopped: {r}"))
     );
-    println!("outputs: {} (model.json, model.urdf, model.dot, overlay.png, plan.png, final.png, frames/, task_frames/, intermediate/)", out_dir.display());
+    println!("outputs: {} (model.json, model.urdf, model.dot, overlay.png, trails.png, exploration.gif, plan.png, final.png, frames/, task_frames/, intermediate/)", out_dir.display());
     println!("total {:.1} s", start.elapsed().as_secs_f64());
     Ok(())
 }
@@ -751,6 +816,8 @@ fn run(args: Args) -> Result<(), CliError> {
             frame,
             trails,
             output,
+            sequence,
+            gif,
         } => {
             let js: articulate_joints::JointSet =
                 cli::read_checked(&joints, "joints", articulate_joints::JointSet::validate)?;
@@ -770,11 +837,17 @@ fn run(args: Args) -> Result<(), CliError> {
                     n - 1
                 )));
             }
-            let img = cli::frame_rgb(&frames, range, k)?;
-            write_png(
-                &output,
-                &render::draw(&img, &render::overlay_from_joints(&js, k, trails)),
-            )
+            if let Some(output) = &output {
+                let img = cli::frame_rgb(&frames, range, k)?;
+                write_png(
+                    output,
+                    &render::draw(&img, &render::overlay_from_joints(&js, k, trails)),
+                )?;
+            }
+            if sequence.is_some() || gif.is_some() {
+                render_interaction(&frames, range, &js, sequence.as_deref(), gif.as_deref())?;
+            }
+            Ok(())
         }
         Command::Completions { shell, bin } => {
             let names: Vec<&str> = if bin == "all" {

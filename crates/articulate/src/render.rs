@@ -200,3 +200,84 @@ pub fn overlay_from_joints(
     }
     o
 }
+
+/// Delay between two frames of [`GifWriter`]'s animation, milliseconds (10 frames per second).
+pub const GIF_FRAME_DELAY_MS: u32 = 100;
+
+/// NeuQuant sampling factor of the GIF colour quantiser (1 best, 30 fastest): 10.
+pub const GIF_QUANTISER_SPEED: i32 = 10;
+
+/// Frames wider than this are shrunk by a whole factor for [`GifWriter`] (a 640-px frame to 320):
+/// 480. A GIF's 256 colours and LZW code the sensor noise of a full frame poorly (18 MB for the
+/// demo's 60 frames at full size).
+pub const GIF_MAX_WIDTH: u32 = 480;
+
+/// A `Write` into a buffer the [`GifWriter`] keeps (the encoder writes the GIF's trailer when it
+/// is dropped, and gives its writer back only then).
+struct SharedBuffer(std::rc::Rc<std::cell::RefCell<Vec<u8>>>);
+
+impl std::io::Write for SharedBuffer {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        self.0.borrow_mut().extend_from_slice(b);
+        Ok(b.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+/// An animated GIF built frame by frame in memory (compressed), looping forever; frames wider
+/// than [`GIF_MAX_WIDTH`] are shrunk.
+pub struct GifWriter {
+    encoder: image::codecs::gif::GifEncoder<SharedBuffer>,
+    bytes: std::rc::Rc<std::cell::RefCell<Vec<u8>>>,
+}
+
+impl Default for GifWriter {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl GifWriter {
+    /// An empty animation.
+    pub fn new() -> Self {
+        let bytes = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
+        let mut encoder = image::codecs::gif::GifEncoder::new_with_speed(
+            SharedBuffer(bytes.clone()),
+            GIF_QUANTISER_SPEED,
+        );
+        // Only fails on a write error, which the buffer does not have.
+        let _ = encoder.set_repeat(image::codecs::gif::Repeat::Infinite);
+        GifWriter { encoder, bytes }
+    }
+
+    /// Append a frame.
+    pub fn push(&mut self, frame: &RgbImage) -> Result<(), image::ImageError> {
+        let factor = frame.width().div_ceil(GIF_MAX_WIDTH).max(1);
+        let rgba = if factor > 1 {
+            image::imageops::resize(
+                &image::DynamicImage::ImageRgb8(frame.clone()).to_rgba8(),
+                (frame.width() / factor).max(1),
+                (frame.height() / factor).max(1),
+                image::imageops::FilterType::Triangle,
+            )
+        } else {
+            image::DynamicImage::ImageRgb8(frame.clone()).to_rgba8()
+        };
+        self.encoder.encode_frame(image::Frame::from_parts(
+            rgba,
+            0,
+            0,
+            image::Delay::from_numer_denom_ms(GIF_FRAME_DELAY_MS, 1),
+        ))
+    }
+
+    /// The GIF file's bytes.
+    pub fn finish(self) -> Vec<u8> {
+        let GifWriter { encoder, bytes } = self;
+        drop(encoder);
+        let out = std::mem::take(&mut *bytes.borrow_mut());
+        out
+    }
+}
