@@ -350,7 +350,12 @@ pub fn reliability_table(trials: &[Trial]) -> String {
     let missed: usize = trials
         .iter()
         .filter_map(|t| t.score.as_ref())
-        .map(|s| s.problems.iter().filter(|p| p.starts_with("missed ")).count())
+        .map(|s| {
+            s.problems
+                .iter()
+                .filter(|p| p.starts_with("missed "))
+                .count()
+        })
         .sum();
     s += &format!("\nTrue joints no reported joint matched: {missed}.\n");
     s
@@ -471,6 +476,9 @@ mod tests {
         assert_eq!((by_low(0.999).joints, by_low(0.999).correct), (2, 2));
         let table = reliability_table(&trials);
         assert!(table.contains("True joints no reported joint matched: 3."));
-        assert!(table.contains("| [0.999, 1] | 2 | 0.9998 | 2 | 1.000 |"), "{table}");
+        assert!(
+            table.contains("| [0.999, 1] | 2 | 0.9998 | 2 | 1.000 |"),
+            "{table}"
+        );
     }
 }
