@@ -10,7 +10,8 @@ What it does:
   2. Builds our side, `cargo build --release -p articulate-track --example compare`.
   3. Makes two 640x480, 60-frame grey sequences with known motion under target/compare/:
      - "sim-scissors": the simulator's scissors push (seed 0), truth from its ground truth (links'
-       poses, occlusion by the manipulator and the other blade);
+       poses, occlusion by the manipulator and the other blade; a corner on a link's outline or
+       drop shadow moves with that link: `compare truth --object`, examples/compare.rs);
      - "photo-affine": a real photograph warped with a known affine motion (turning 0.15 deg, growing
        0.1 % and moving (0.6, -0.4) px per frame), grey-level noise sigma 1.5.
   4. Detects the initial points with OpenCV (goodFeaturesToTrack: 500 corners, quality 0.01, min
@@ -378,7 +379,9 @@ def main():
             json.dump(pts.tolist(), f)
         tfile = os.path.join(d, "truth-points.json")
         if maps is None:
-            run([exe, "truth", "--truth", os.path.join(d, "rgb", "truth.json"), "--points", pfile, "--out", tfile])
+            # --object: the simulator's drop shadows of that object (see `compare truth`).
+            run([exe, "truth", "--truth", os.path.join(d, "rgb", "truth.json"), "--points", pfile, "--out", tfile,
+                 "--object", name.removeprefix("sim-")])
             with open(tfile) as f:
                 truth = json.load(f)
         else:

@@ -4,15 +4,19 @@
 //!
 //! ```text
 //! compare sim    --object NAME --seed N --out DIR          frames (RGB PNG) + truth.json
-//! compare truth  --truth DIR/truth.json --points P.json --out T.json
+//! compare truth  --truth DIR/truth.json --points P.json --out T.json [--object NAME]
 //! compare track  --frames DIR --points P.json --out R.json [--threads N] [--reps N] [--config C]
 //! compare pairs  --frames DIR --truth T.json --out R.json [--threads N]
 //! compare detect --frames DIR --out R.json [--reps N] [--threads N]
 //! ```
 //!
+//! `sim` takes a paper object (`scissors`, ...) or a scene family (`stapler-reach-over`, ...).
 //! Points files are JSON arrays of `[x, y]`. A truth file (`truth`) gives, for every point and
-//! frame, `[x, y, visible]`: where the surface under the point in frame 0 is, and whether it is seen
-//! there (not covered by the manipulator or another link). `track` tracks the points through all
+//! frame, `[x, y, visible]`: where the surface the point is a feature of in frame 0 is, and whether
+//! it is seen there (not covered by the manipulator or another link). That surface is the one under
+//! the point, except for a corner on the outline of a link in front of it or on a link's drop shadow
+//! (`--object`: the simulator's shadows of that scene), which moves with that link (see
+//! [`owner`]). `track` tracks the points through all
 //! the frames (frames are decoded before timing; the time of a frame is that of
 //! `Tracker::step`, pyramid included); `pairs` tracks the truth positions of every frame one step
 //! to the next frame (one-step accuracy without accumulated drift); `detect` times
@@ -96,7 +100,8 @@ fn pool(threads: usize) -> Res<rayon::ThreadPool> {
 
 /// The tracker's parameters: `default`, or `opencv` (the work OpenCV's calcOpticalFlowPyrLK does:
 /// no forward-backward check, no rigid refinement; the residual and correlation tests stay, they
-/// cost one pass over the window), `nofb`, `norigid`.
+/// cost one pass over the window), `nofb`, `norigid`, `nonoise` (the correlation test without its
+/// noise correction).
 fn config(name: &str) -> Res<TrackerParams> {
     let d = TrackerParams::default();
     Ok(match name {
@@ -114,9 +119,13 @@ fn config(name: &str) -> Res<TrackerParams> {
             rotation_refinement: false,
             ..d
         },
+        "nonoise" => TrackerParams {
+            noise_sigma: Some(0.0),
+            ..d
+        },
         _ => {
             return Err(format!(
-                "unknown --config {name:?} (default, opencv, nofb, norigid)"
+                "unknown --config {name:?} (default, opencv, nofb, norigid, nonoise)"
             ))
         }
     })
@@ -132,12 +141,16 @@ fn status_code(s: Status) -> u8 {
     }
 }
 
+/// The scene of a paper object (`scissors`, ...) or of a harder family (`stapler-reach-over`, ...).
+fn scene_spec(name: &str) -> Option<articulate_sim::SceneSpec> {
+    articulate_sim::SceneSpec::paper(name).or_else(|| articulate_sim::family_spec(name))
+}
+
 fn sim(o: &Opts) -> Res<()> {
     let object = o.req("--object")?;
     let seed: u64 = o.num("--seed", 0)?;
     let out = PathBuf::from(o.req("--out")?);
-    let spec = articulate_sim::SceneSpec::paper(object)
-        .ok_or_else(|| format!("unknown object {object:?}"))?;
+    let spec = scene_spec(object).ok_or_else(|| format!("unknown object {object:?}"))?;
     let rec = articulate_sim::simulate(&spec, seed).map_err(|e| e.to_string())?;
     articulate_sim::write_recording(&rec, &out).map_err(|e| e.to_string())?;
     println!(
@@ -148,30 +161,186 @@ fn sim(o: &Opts) -> Res<()> {
     Ok(())
 }
 
+/// How far a corner's response reaches, pixels: the detector's Sobel derivatives (one pixel) summed
+/// over its 3x3 block (one more) reach 2 px along each axis, 2√2 px diagonally, and a rendered
+/// outline blends over half a pixel on either side. A link whose outline (or drop shadow) comes
+/// this close to a point shapes the corner there: the point is a feature of that link's outline.
+const DETECTOR_REACH_PX: f64 = 2.0 * std::f64::consts::SQRT_2 + 0.5;
+
+/// What a frame-0 point is a feature of (see [`owner`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Owner {
+    /// The surface under the point (a link or the table), away from any other body's outline.
+    Plain(articulate_sim::Body),
+    /// The outline of a link in front of the surface under the point (or that link's own surface
+    /// near its outline); `anchor`: the nearest point on the link.
+    Outline { link: usize, anchor: [f64; 2] },
+    /// The drop shadow a link casts on the table, displaced by `offset`.
+    Shadow { link: usize, offset: [f64; 2] },
+}
+
+/// Points on rings around `p` out to `reach`, nearest first (the centre included).
+fn rings(p: [f64; 2], reach: f64) -> impl Iterator<Item = [f64; 2]> {
+    const STEP: f64 = 0.25;
+    const DIRECTIONS: usize = 32;
+    let n = (reach / STEP).floor() as usize;
+    std::iter::once(p).chain((1..=n).flat_map(move |r| {
+        let r = r as f64 * STEP;
+        (0..DIRECTIONS).map(move |a| {
+            let t = a as f64 * std::f64::consts::TAU / DIRECTIONS as f64;
+            [p[0] + r * t.cos(), p[1] + r * t.sin()]
+        })
+    }))
+}
+
+/// Whether link `id` covers image point `q` in frame `k` (ignoring what is in front of it).
+fn link_covers(gt: &articulate_sim::GroundTruth, id: usize, k: usize, q: [f64; 2]) -> bool {
+    let link = &gt.links[id];
+    link.poses
+        .get(k)
+        .is_some_and(|pose| link.contains_local(pose.inverse().apply(q)))
+}
+
+/// Depth of a body in frame 0's drawing (the table at the back, the manipulator in front).
+fn depth(gt: &articulate_sim::GroundTruth, b: articulate_sim::Body) -> i64 {
+    use articulate_sim::Body;
+    match b {
+        Body::Table => -1,
+        Body::Link(id) => gt
+            .draw_order
+            .iter()
+            .position(|&l| l == id)
+            .map_or(-1, |i| i as i64),
+        Body::Manipulator => i64::MAX,
+    }
+}
+
+/// What the corner at frame-0 point `p` is a feature of: the front-most body whose rendering
+/// reaches it within [`DETECTOR_REACH_PX`]: the manipulator (`None`: no truth), a link's outline in
+/// front of the surface under `p`, a link's drop shadow on the table (`shadows`: each link's shadow
+/// offset and penumbra half-width), or else the surface under `p`. A corner on an occluding outline
+/// moves with the occluder, and a corner of a drop shadow with the link that casts it; the surface
+/// under the corner's pixel is the wrong truth for both.
+fn owner(
+    gt: &articulate_sim::GroundTruth,
+    p: [f64; 2],
+    shadows: &[([f64; 2], f64)],
+) -> Option<Owner> {
+    use articulate_sim::Body;
+    let under = gt.body_at(0, p[0], p[1]);
+    let arm = |q: [f64; 2]| gt.body_at(0, q[0], q[1]) == Body::Manipulator;
+    if rings(p, DETECTOR_REACH_PX).any(arm) {
+        return None;
+    }
+    // Links in front of (or equal to) the surface under p, front first.
+    for &id in gt.draw_order.iter().rev() {
+        if depth(gt, Body::Link(id)) < depth(gt, under) {
+            break;
+        }
+        if under == Body::Link(id) {
+            return Some(Owner::Plain(under));
+        }
+        if let Some(anchor) = rings(p, DETECTOR_REACH_PX).find(|&q| link_covers(gt, id, 0, q)) {
+            return Some(Owner::Outline { link: id, anchor });
+        }
+    }
+    if under == Body::Table {
+        for &id in gt.draw_order.iter().rev() {
+            let Some(&(offset, soft)) = shadows.get(id) else {
+                continue;
+            };
+            let cast = [p[0] - offset[0], p[1] - offset[1]];
+            if rings(cast, DETECTOR_REACH_PX + soft).any(|q| link_covers(gt, id, 0, q)) {
+                return Some(Owner::Shadow { link: id, offset });
+            }
+        }
+    }
+    Some(Owner::Plain(under))
+}
+
+/// Each link's drop-shadow offset and penumbra half-width as the simulator renders `object` (a
+/// paper object or a scene family, [`scene_spec`]), in `GroundTruth::links` order; empty for an
+/// unknown object.
+fn shadow_model(object: Option<&str>) -> Vec<([f64; 2], f64)> {
+    let Some(spec) = object.and_then(scene_spec) else {
+        return Vec::new();
+    };
+    let r = &spec.render;
+    spec.objects
+        .iter()
+        .flat_map(|o| o.links.iter())
+        .map(|l| {
+            let t = l.thickness.clamp(0.0, 3.0);
+            (
+                [
+                    r.object_shadow_offset_px[0] * t,
+                    r.object_shadow_offset_px[1] * t,
+                ],
+                r.object_shadow_softness_px.max(0.1),
+            )
+        })
+        .collect()
+}
+
 fn truth(o: &Opts) -> Res<()> {
+    use articulate_sim::Body;
     let gt = articulate_sim::read_truth(Path::new(o.req("--truth")?)).map_err(|e| e.to_string())?;
     let points: Vec<[f32; 2]> = read_json(o.req("--points")?)?;
+    let shadows = shadow_model(o.get("--object"));
     let (w, h) = (gt.width as f64, gt.height as f64);
+    let inside = |q: [f64; 2]| q[0] >= 0.0 && q[1] >= 0.0 && q[0] <= w - 1.0 && q[1] <= h - 1.0;
     let mut out: Vec<Vec<[f64; 3]>> = Vec::with_capacity(points.len());
+    let (mut outline, mut shadow, mut arm) = (0, 0, 0);
     for p in &points {
         let p0 = [p[0] as f64, p[1] as f64];
-        let body = gt.body_at(0, p0[0], p0[1]);
+        let own = owner(&gt, p0, &shadows);
+        match own {
+            Some(Owner::Outline { .. }) => outline += 1,
+            Some(Owner::Shadow { .. }) => shadow += 1,
+            None => arm += 1,
+            _ => {}
+        }
         let mut track = Vec::with_capacity(gt.frame_count);
         for k in 0..gt.frame_count {
-            let q = gt.track_point(0, p0, k);
-            let row = match q {
-                None => [f64::NAN, f64::NAN, 0.0],
-                Some(q) => {
-                    let inside = q[0] >= 0.0 && q[1] >= 0.0 && q[0] <= w - 1.0 && q[1] <= h - 1.0;
+            let body_k = |q: [f64; 2]| gt.body_at(k, q[0], q[1]);
+            let row = match own {
+                None => None,
+                Some(Owner::Plain(body)) => gt.track_point(0, p0, k).map(|q| {
                     // Seen in frame k: the same surface is on top there.
-                    let seen = inside && gt.body_at(k, q[0], q[1]) == body;
-                    [q[0], q[1], if seen { 1.0 } else { 0.0 }]
+                    (q, inside(q) && body_k(q) == body)
+                }),
+                Some(Owner::Outline { link, anchor }) => {
+                    gt.link_point(link, 0, p0, k).map(|q| {
+                        let a = gt.link_point(link, 0, anchor, k).unwrap_or(q);
+                        // The link is on top at its anchor, and nothing in front of it covers the
+                        // point itself.
+                        let seen = inside(q)
+                            && body_k(a) == Body::Link(link)
+                            && depth(&gt, body_k(q)) <= depth(&gt, Body::Link(link));
+                        (q, seen)
+                    })
+                }
+                Some(Owner::Shadow { link, offset }) => {
+                    let cast = [p0[0] - offset[0], p0[1] - offset[1]];
+                    gt.link_point(link, 0, cast, k).map(|c| {
+                        let q = [c[0] + offset[0], c[1] + offset[1]];
+                        // The table the shadow falls on is seen there.
+                        (q, inside(q) && body_k(q) == Body::Table)
+                    })
                 }
             };
-            track.push(row);
+            track.push(match row {
+                None => [f64::NAN, f64::NAN, 0.0],
+                Some((q, seen)) => [q[0], q[1], if seen { 1.0 } else { 0.0 }],
+            });
         }
         out.push(track);
     }
+    eprintln!(
+        "{} points: {outline} on a link's outline, {shadow} on a drop shadow, {arm} at the \
+         manipulator (no truth)",
+        points.len()
+    );
     write_json(o.req("--out")?, &out)
 }
 

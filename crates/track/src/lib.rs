@@ -23,7 +23,10 @@
 //!   compensation of the residual handles lighting drift.
 //! - Failure detection: window out of the image, minimum eigenvalue of the spatial gradient matrix
 //!   below OpenCV's `minEigThreshold`, residual too large or correlation too low after convergence
-//!   (occlusion), and the forward–backward check of Kalal, Mikolajczyk & Matas (ICPR 2010).
+//!   (occlusion; the correlation corrected for the frames' noise, Spearman's correction for
+//!   attenuation, with the noise estimated from the first frame by Immerkær's operator, "Fast noise
+//!   variance estimation", CVIU 1996), and the forward–backward check of Kalal, Mikolajczyk &
+//!   Matas (ICPR 2010).
 //!
 //! The paper this project follows (Katz & Brock, ICRA 2008) tracked the 500 most distinctive
 //! features with OpenCV's implementation; [`TrackerParams::default`] has those values.
@@ -39,7 +42,12 @@
 //!   [`TrackerParams::min_eig_threshold`].
 //! - [`Status::Diverged`]: after convergence the mean absolute residual exceeds
 //!   [`TrackerParams::max_residual`] or the correlation is below
-//!   [`TrackerParams::min_correlation`] (occlusion by the robot's arm, a flat occluder).
+//!   [`TrackerParams::min_correlation`] (occlusion by the robot's arm, a flat occluder). The
+//!   correlation is corrected for what the frames' noise ([`TrackerParams::noise_sigma`]) takes off
+//!   it: a faint texture, a few grey levels of contrast in noise of 1–2, correlates at 0.6–0.8 with
+//!   itself one frame later however well it is aligned, and is not lost for that (a flat occluder
+//!   leaves no correlation to correct; saturated pixels count as noise-free, so a window clipped
+//!   by a highlight or the lighting drift gets no allowance).
 //! - [`Status::ForwardBackward`]: tracking the new position back to the previous frame misses the
 //!   start by more than [`TrackerParams::fb_threshold`].
 //!
@@ -78,6 +86,7 @@ mod error;
 mod focus;
 mod gray;
 mod lk;
+mod noise;
 mod pyramid;
 mod region;
 mod rigid;
@@ -161,10 +170,19 @@ pub struct TrackerParams {
     /// Most mean absolute residual per pixel after convergence, grey levels (0–255), after the
     /// illumination compensation: 20. Above it a feature is [`Status::Diverged`] (occlusion).
     pub max_residual: f32,
-    /// Least normalised cross-correlation of the template and the tracked window after convergence:
-    /// 0.8. Below it a feature is [`Status::Diverged`] (occlusion, appearance change; a window
-    /// partly covered by an occluder often still converges, a little off, with a lower correlation).
+    /// Least normalised cross-correlation of the template and the tracked window after convergence,
+    /// corrected for the frames' noise: 0.8. Below it a feature is [`Status::Diverged`] (occlusion,
+    /// appearance change; a window partly covered by an occluder often still converges, a little
+    /// off, with a lower correlation). The correction (Spearman's, for attenuation) divides the
+    /// correlation by `sqrt(r_t r_i)`, `r = 1 - noise variance / window variance` for the
+    /// template and the tracked window: a faint texture, whose contrast is only a few times the
+    /// noise (`noise_sigma`), cannot correlate near 1 even when perfectly aligned, and is judged by
+    /// what its texture, not its noise, does.
     pub min_correlation: f32,
+    /// Standard deviation of the frames' pixel noise, grey levels, for the correlation's noise
+    /// correction: `None` (the default) estimates it from the first frame (Immerkær's operator,
+    /// median of its response; see the `noise` module); `Some(0.0)` turns the correction off.
+    pub noise_sigma: Option<f32>,
     /// Forward–backward check: track back to the previous frame and drop the feature when the round
     /// trip misses its start by more than this many pixels: `Some(1.0)`; `None` turns it off.
     pub fb_threshold: Option<f32>,
@@ -209,6 +227,7 @@ impl Default for TrackerParams {
             min_eig_threshold: 1e-4,
             max_residual: 20.0,
             min_correlation: 0.8,
+            noise_sigma: None,
             fb_threshold: Some(1.0),
             illumination: true,
             rotation_refinement: true,
@@ -297,6 +316,11 @@ impl TrackerParams {
                 self.min_correlation
             ));
         }
+        if let Some(s) = self.noise_sigma {
+            if !(fin(s) && (0.0..=255.0).contains(&s)) {
+                return bad(format!("noise_sigma {s} is not in [0, 255]"));
+            }
+        }
         if let Some(t) = self.fb_threshold {
             if !(fin(t) && t > 0.0) {
                 return bad(format!("fb_threshold {t} is not a positive number"));
@@ -330,6 +354,8 @@ impl TrackerParams {
             min_eig: self.min_eig_threshold,
             gain_bias: self.illumination,
             max_gain: self.max_gain,
+            noise_var: 0.0,
+            min_correlation: self.min_correlation,
         }
     }
 
@@ -700,6 +726,11 @@ impl Tracker {
             },
         };
         let t0 = Instant::now();
+        let sigma = t
+            .params
+            .noise_sigma
+            .unwrap_or_else(|| noise::estimate_sigma(first_frame));
+        t.lk.noise_var = sigma * sigma;
         t.prev.build(first_frame, levels, pad);
         let t1 = Instant::now();
         let found = if detect {

@@ -60,6 +60,12 @@ pub(crate) struct LkConfig {
     pub min_eig: f32,
     pub gain_bias: bool,
     pub max_gain: f32,
+    /// Variance of the frames' pixel noise at the finest level, grey levels squared (0: none), for
+    /// the noise allowance of the correlation ([`noise_corrected`]).
+    pub noise_var: f32,
+    /// The tracker's least correlation: the noise correction (which never lowers a correlation)
+    /// is only worked out for correlations below it, where it can change the test's outcome.
+    pub min_correlation: f32,
 }
 
 /// Scratch buffers of one tracking window (one per thread).
@@ -164,6 +170,9 @@ pub(crate) struct Template {
     i11: f32,
     i12: f32,
     i22: f32,
+    /// Variance of the interpolated window's noise relative to a pixel's
+    /// ([`bilinear_noise_factor`] of the window's sub-pixel offset).
+    noise_factor: f32,
     /// Minimum eigenvalue of `H`, normalised as OpenCV's `minEigThreshold`.
     pub min_eig: f32,
     /// `H` is invertible.
@@ -217,6 +226,7 @@ impl Template {
             i11: i11 as f32,
             i12: i12 as f32,
             i22: i22 as f32,
+            noise_factor: 1.0,
             min_eig: if min_eig.is_finite() {
                 min_eig as f32
             } else {
@@ -370,6 +380,60 @@ pub(crate) fn build_template(level: &Level, p: [f32; 2], w: &mut Window) -> Opti
         u.map(|v| v as f64),
         (win * win) as f64,
     )
+    .map(|t| Template {
+        noise_factor: bilinear_noise_factor(ax, ay),
+        ..t
+    })
+}
+
+/// Variance of a bilinear interpolation of independent pixel noise at sub-pixel offset
+/// `(ax, ay)`, relative to one pixel's: `((1 - ax)^2 + ax^2) ((1 - ay)^2 + ay^2)`, from 1 (on a
+/// pixel) down to 1/4 (halfway between four).
+#[inline]
+pub(crate) fn bilinear_noise_factor(ax: f32, ay: f32) -> f32 {
+    let f = |a: f32| (1.0 - a) * (1.0 - a) + a * a;
+    f(ax) * f(ay)
+}
+
+/// Pixels of `v` inside the mask `m` at or above [`crate::rigid::SATURATED`].
+#[inline]
+fn saturated(v: &[f32], m: &[f32]) -> usize {
+    v.iter()
+        .zip(m)
+        .filter(|&(&x, &k)| x >= crate::rigid::SATURATED && k > 0.0)
+        .count()
+}
+
+/// Noise variance of a window of `n` pixels, `sat` of them saturated (clipped: no noise left),
+/// interpolated with [`bilinear_noise_factor`] `factor`, in frames of pixel noise variance `var`.
+#[inline]
+fn window_noise(var: f32, factor: f32, n: f32, sat: usize) -> f32 {
+    if n > 0.0 {
+        var * factor * (1.0 - sat as f32 / n).max(0.0)
+    } else {
+        0.0
+    }
+}
+
+/// The correlation `ncc` of two windows of variances `var_t` and `var_i`, each holding independent
+/// noise of variance `noise_t`, `noise_i`, corrected for what the noise takes off it (Spearman's
+/// correction for attenuation): `ncc / sqrt(r_t r_i)` with the reliabilities
+/// `r = 1 - noise / var`. Two noisy views of one texture whose contrast is only a few times the
+/// noise correlate well below 1 however well they are aligned (at a standard deviation of twice
+/// the noise, `r = 3/4`); the corrected figure is that of the textures. A window at or below the
+/// noise level (`r <= 0`, no texture to correct) and a negative correlation are returned as they
+/// are: the correction never lowers a correlation. (Saturated pixels hold no noise: a window
+/// clipped by a highlight or the lighting drift keeps only its smooth unclipped rim, which
+/// correlates well from frame to frame with no texture left to track, so callers count a window's
+/// noise over its unsaturated pixels, [`window_noise`].)
+#[inline]
+pub(crate) fn noise_corrected(ncc: f32, var_t: f32, noise_t: f32, var_i: f32, noise_i: f32) -> f32 {
+    let r = (1.0 - noise_t / var_t) * (1.0 - noise_i / var_i);
+    if ncc > 0.0 && var_t > noise_t && var_i > noise_i && r.is_finite() && r > 0.0 {
+        ncc / r.sqrt()
+    } else {
+        ncc
+    }
 }
 
 /// Gain applied to the next window so its contrast matches the template's.
@@ -462,7 +526,9 @@ fn masked_sums(
 
 /// Mean absolute residual (after gain and bias compensation when on) and normalised
 /// cross-correlation of the level-0 template `tpl` and the next window around `q`, over the pixels
-/// inside both images.
+/// inside both images; the correlation is corrected for the frames' noise ([`noise_corrected`],
+/// with `cfg.noise_var` scaled by each window's [`bilinear_noise_factor`] and unsaturated share)
+/// when it is below `cfg.min_correlation` (above it, it is returned as it is).
 fn residual(
     level: &Level,
     q: [f32; 2],
@@ -472,7 +538,7 @@ fn residual(
     joint: &mut Vec<f32>,
 ) -> Option<(f32, f32)> {
     if is_cut(level, q, w.hw) {
-        return residual_masked(level, q, w, cfg, joint);
+        return residual_masked(level, q, w, tpl, cfg, joint);
     }
     let (hw, wp, win) = (w.hw, w.wp, w.win);
     let (base, ax, ay) = origin(level, q, hw, wp, win, 0, 0)?;
@@ -499,6 +565,23 @@ fn residual(
     } else {
         0.0
     };
+    let ncc = if cfg.noise_var > 0.0 && ncc < cfg.min_correlation {
+        let (t, v, m) = (&w.t[..n_px], &w.buf[..n_px], &w.m[..n_px]);
+        noise_corrected(
+            ncc,
+            tpl.sd * tpl.sd,
+            window_noise(cfg.noise_var, tpl.noise_factor, tpl.n, saturated(t, m)),
+            (sd_i * sd_i) as f32,
+            window_noise(
+                cfg.noise_var,
+                bilinear_noise_factor(ax, ay),
+                tpl.n,
+                saturated(v, m),
+            ),
+        )
+    } else {
+        ncc
+    };
     let mu_i = mu_t + mu as f32;
     let gbb = if cfg.gain_bias {
         [gain(tpl, sd_i as f32, cfg.max_gain), mu_i, mu_t]
@@ -515,6 +598,7 @@ fn residual_masked(
     level: &Level,
     q: [f32; 2],
     w: &mut Window,
+    tpl: &Template,
     cfg: &LkConfig,
     joint: &mut Vec<f32>,
 ) -> Option<(f32, f32)> {
@@ -537,6 +621,24 @@ fn residual_masked(
         ((sti - n * mu_t * mu_i) / denom) as f32
     } else {
         0.0
+    };
+    let (ax, ay) = (q[0] - floor(q[0]), q[1] - floor(q[1]));
+    let ncc = if cfg.noise_var > 0.0 && ncc < cfg.min_correlation {
+        let nf = n as f32;
+        noise_corrected(
+            ncc,
+            (sd_t * sd_t) as f32,
+            window_noise(cfg.noise_var, tpl.noise_factor, nf, saturated(t, jm)),
+            (sd_i * sd_i) as f32,
+            window_noise(
+                cfg.noise_var,
+                bilinear_noise_factor(ax, ay),
+                nf,
+                saturated(v, jm),
+            ),
+        )
+    } else {
+        ncc
     };
     let c = c as f64;
     let gbb = if cfg.gain_bias {
@@ -656,7 +758,8 @@ fn iterate(
 /// Result of tracking one point from one pyramid to another.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum Lk {
-    /// Converged at `pos`, with the level-0 mean absolute residual and correlation.
+    /// Converged at `pos`, with the level-0 mean absolute residual and correlation (corrected for
+    /// the noise, see [`residual`]).
     Found {
         pos: [f32; 2],
         residual: f32,

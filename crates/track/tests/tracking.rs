@@ -289,6 +289,78 @@ fn features_leaving_the_image_are_out_of_view() {
     );
 }
 
+/// A texture whose contrast is a few times the frames' noise: well aligned windows still correlate
+/// well below 1 (the noise's share), and the correlation test allows for it (`noise_sigma`,
+/// estimated from the first frame); a flat patch over part of the texture still ends its features.
+#[test]
+fn faint_texture_in_noise_is_kept_and_occlusion_still_lost() {
+    // Blobs of up to 8 grey levels (a window's contrast about 2-4 levels) in noise of sd 2.
+    let tex = BlobTexture::new(
+        21,
+        -60.0,
+        -60.0,
+        W as f32 + 60.0,
+        H as f32 + 60.0,
+        30.0,
+        8.0,
+    );
+    let mut rng = synth::Rng::new(9);
+    let sd2 = 2.0 * 3f32.sqrt();
+    let mut noisy = |img: GrayImage| {
+        GrayImage::from_fn(W, H, |x, y| img.get(x, y).unwrap() + rng.range(-sd2, sd2))
+    };
+    let a = noisy(tex.render(W, H, |x, y| (x, y)));
+    let flat = (200.0, 60.0, 290.0, 180.0);
+    let inside = |x: f32, y: f32, m: f32| {
+        x >= flat.0 + m && x <= flat.2 - m && y >= flat.1 + m && y <= flat.3 - m
+    };
+    let b = tex.render(W, H, |x, y| (x - 0.7, y + 0.4));
+    let b = noisy(GrayImage::from_fn(W, H, |x, y| {
+        if inside(x as f32, y as f32, 0.0) {
+            128.0
+        } else {
+            b.get(x, y).unwrap()
+        }
+    }));
+    let run = |noise_sigma| {
+        let params = TrackerParams {
+            noise_sigma,
+            ..TrackerParams::default()
+        };
+        let (_, r0, r1) = two_frames(params, &a, &b, |p| [p[0] + 0.7, p[1] - 0.4]);
+        let (mut kept, mut visible, mut covered, mut off) = (0, 0, 0, 0);
+        for (p0, p1) in r0.points.iter().zip(&r1.points) {
+            let (x, y) = (p0.x + 0.7, p0.y - 0.4);
+            if inside(x, y, 10.0) {
+                covered += 1;
+                assert_ne!(p1.status, Status::Tracked, "covered feature {} kept", p1.id);
+                continue;
+            }
+            if inside(x, y, -10.0) {
+                continue;
+            }
+            visible += 1;
+            if p1.status == Status::Tracked {
+                kept += 1;
+                if ((p1.x - x).powi(2) + (p1.y - y).powi(2)).sqrt() > 0.5 {
+                    off += 1;
+                }
+            }
+        }
+        println!("faint texture, noise_sigma {noise_sigma:?}: {kept} of {visible} visible kept ({off} more than 0.5 px off), {covered} covered lost");
+        assert!(covered >= 10, "{covered}");
+        (kept, visible, off)
+    };
+    let (kept, visible, off) = run(None);
+    let (kept_raw, _, _) = run(Some(0.0));
+    assert!(kept * 100 >= visible * 80, "{kept} of {visible} kept");
+    assert!(off * 20 <= kept, "{off} of {kept} off");
+    assert!(
+        kept > kept_raw,
+        "{kept} kept, {kept_raw} without the noise correction"
+    );
+}
+
 #[test]
 fn occluded_features_are_lost() {
     let tex = texture(6);
