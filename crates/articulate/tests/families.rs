@@ -143,11 +143,13 @@ fn scissors_and_pliers() {
 
 #[test]
 fn scissors_moving_camera() {
-    // 24 of 30 right. In seed 2 part of the table moves less than the graph's tolerance and the
-    // rest more, so the table is split in two; the scissors themselves are right.
+    // 30 of 30 right. Seeds 2 and 27 failed before the graph measured motion from the
+    // background's (`articulate_graph::motions`): in seed 2 part of the table moves less than the
+    // graph's tolerance and the rest more, and the table was split in two; in seed 27 the whole
+    // table moves 1.1-2.8 px and was dropped as a drifting cluster.
     correct("scissors-moving-camera", 0);
-    let s = partly("scissors-moving-camera", 2, &[0, 1], &[0], 3.0, 2);
-    assert_eq!(s.revolute_errors_px.len(), 1);
+    correct("scissors-moving-camera", 2);
+    correct("scissors-moving-camera", 27);
 }
 
 #[test]
