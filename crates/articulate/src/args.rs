@@ -175,7 +175,7 @@ pub struct JointsArgs {
     version,
     about,
     long_about,
-    after_help = "Examples:\n  articulate-joints scissors.bodies | articulate-model > model.json\n  articulate-model scissors.joints -o model.json --urdf scissors.urdf --dot scissors.dot"
+    after_help = "Examples:\n  articulate-joints scissors.bodies | articulate-model > model.json\n  articulate-model scissors.joints -o model.json --urdf scissors.urdf --dot scissors.dot\n  articulate-model toy.joints --root 2 -o model.json          # chains start at body 2"
 )]
 pub struct ModelArgs {
     /// Joints file from articulate-joints, or `-` for stdin.
@@ -193,6 +193,11 @@ pub struct ModelArgs {
     /// Metres per pixel for the URDF (the camera is uncalibrated; default 1 mm per pixel).
     #[arg(long, default_value_t = 0.001)]
     pub scale: f64,
+    /// Make this body (id, as in the joints file) the root of its object, where the chains and
+    /// their Denavit–Hartenberg rows start (default: the body that moved least relative to the
+    /// background). Repeat for several objects.
+    #[arg(long, value_name = "BODY")]
+    pub root: Vec<u32>,
     #[command(flatten)]
     pub verbosity: cli::Verbosity,
 }

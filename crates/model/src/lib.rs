@@ -314,6 +314,22 @@ pub struct ModelParams {
     pub background: Option<u32>,
     /// Joints less confident than this are left out (default 0: keep every joint found).
     pub min_confidence: f64,
+    /// Bodies the user names as roots (default none). The object containing one has it as its
+    /// root (and its DH chains start there) instead of the body that moved least relative to the
+    /// background; the first named body of an object wins. Ids that name no body are ignored
+    /// here (callers check them: [`ModelParams::unknown_roots`]).
+    pub roots: Vec<u32>,
+}
+
+impl ModelParams {
+    /// The ids in [`ModelParams::roots`] that name no body of `js`.
+    pub fn unknown_roots(&self, js: &JointSet) -> Vec<u32> {
+        self.roots
+            .iter()
+            .copied()
+            .filter(|r| !js.bodies.bodies.iter().any(|b| b.id == *r))
+            .collect()
+    }
 }
 
 impl Default for ModelParams {
@@ -321,6 +337,7 @@ impl Default for ModelParams {
         ModelParams {
             background: None,
             min_confidence: 0.0,
+            roots: Vec::new(),
         }
     }
 }
@@ -431,7 +448,14 @@ pub fn build_model(js: &JointSet, params: &ModelParams) -> Model {
                 b
             }
         });
-        let root = if let (true, Some(b)) = (contains_bg, background) {
+        let named = params
+            .roots
+            .iter()
+            .filter_map(|&id| index_of(id))
+            .find(|k| comp.contains(k));
+        let root = if let Some(k) = named {
+            k
+        } else if let (true, Some(b)) = (contains_bg, background) {
             b
         } else {
             let mut best: Option<(f64, usize)> = None;

@@ -257,6 +257,7 @@ fn serial_three_joint_chain() {
         &ModelParams {
             background: Some(0),
             min_confidence: 0.5,
+            ..ModelParams::default()
         },
     );
     m.validate().expect("valid");
@@ -296,10 +297,43 @@ fn serial_three_joint_chain() {
         &ModelParams {
             background: Some(0),
             min_confidence: 0.95,
+            ..ModelParams::default()
         },
     );
     assert_eq!(none.objects.len(), 4);
     assert!(none.joints.is_empty());
+}
+
+#[test]
+fn a_root_the_user_names_starts_the_chains() {
+    // The hand chain hangs from the background (body 0). Named root 3, the far end: the tree is
+    // grown from it, every joint's parent is now on its side, and the one chain runs 3 -> 0.
+    let js = hand_chain();
+    let default = build_model(&js, &ModelParams::default());
+    let named = build_model(
+        &js,
+        &ModelParams {
+            roots: vec![3],
+            ..ModelParams::default()
+        },
+    );
+    named.validate().expect("valid");
+    assert_eq!(default.objects[0].root, Some(0));
+    let o = &named.objects[0];
+    assert_eq!(o.root, Some(3));
+    assert_eq!(o.chains.len(), 1);
+    assert_eq!(o.chains[0].bodies, vec![3, 2, 1, 0]);
+    assert_eq!(o.dh.len(), default.objects[0].dh.len());
+    for j in &named.joints {
+        let d = default.joint(j.id).expect("same joints");
+        assert_eq!((j.parent, j.child), (d.child, d.parent), "joint {}", j.id);
+    }
+    // Ids that name no body are reported for the caller to refuse.
+    let p = ModelParams {
+        roots: vec![3, 42],
+        ..ModelParams::default()
+    };
+    assert_eq!(p.unknown_roots(&js), vec![42]);
 }
 
 #[test]

@@ -10,7 +10,25 @@ use clap::Parser;
 
 fn run(args: Args) -> Result<(), CliError> {
     let joints: JointSet = cli::read_checked(&args.input, "joints", JointSet::validate)?;
-    let model = articulate_model::build_model(&joints, &ModelParams::default());
+    let params = ModelParams {
+        roots: args.root.clone(),
+        ..ModelParams::default()
+    };
+    let unknown = params.unknown_roots(&joints);
+    if !unknown.is_empty() {
+        return Err(CliError::Input(format!(
+            "{}: --root {unknown:?}: no such body (the scene has {} bodies, ids {:?})",
+            cli::input_name(&args.input),
+            joints.bodies.bodies.len(),
+            joints
+                .bodies
+                .bodies
+                .iter()
+                .map(|b| b.id)
+                .collect::<Vec<_>>()
+        )));
+    }
+    let model = articulate_model::build_model(&joints, &params);
     tracing::info!(
         bodies = model.bodies.len(),
         joints = model.joints.len(),

@@ -1,0 +1,46 @@
+//! `articulate-model --root BODY`: the named body roots its object; an unknown id is refused.
+
+mod common;
+
+use common::*;
+
+#[test]
+fn a_named_root_is_used_and_an_unknown_one_refused() {
+    let joints = stage_files().join("joints.bin");
+    let default = run("articulate-model", &[joints.to_str().unwrap()], None);
+    assert!(default.status.success());
+    let m: serde_json::Value = serde_json::from_slice(&default.stdout).unwrap();
+    // An object with a joint, rooted at its other body.
+    let joint = &m["joints"][0];
+    let (object, parent, child) = (
+        joint["object"].as_u64().unwrap() as usize,
+        joint["parent"].as_u64().unwrap(),
+        joint["child"].as_u64().unwrap(),
+    );
+    assert_eq!(m["objects"][object]["root"].as_u64(), Some(parent));
+    let c = child.to_string();
+    let named = run(
+        "articulate-model",
+        &[joints.to_str().unwrap(), "--root", &c],
+        None,
+    );
+    assert!(
+        named.status.success(),
+        "{}",
+        String::from_utf8_lossy(&named.stderr)
+    );
+    let m: serde_json::Value = serde_json::from_slice(&named.stdout).unwrap();
+    assert_eq!(m["objects"][object]["root"].as_u64(), Some(child));
+    assert_eq!(m["joints"][0]["parent"].as_u64(), Some(child));
+    let bad = run(
+        "articulate-model",
+        &[joints.to_str().unwrap(), "--root", "4000"],
+        None,
+    );
+    assert_eq!(bad.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        err.contains("joints.bin") && err.contains("no such body"),
+        "{err}"
+    );
+}
