@@ -85,6 +85,10 @@ enum Command {
         /// Also write an overlay PNG of the last frame here.
         #[arg(long)]
         overlay: Option<PathBuf>,
+        /// Make this body the root of its object, as `articulate-model --root` (body ids are
+        /// those of the joints file `--keep` writes). Repeat for several objects.
+        #[arg(long, value_name = "BODY")]
+        root: Vec<u32>,
         /// Print time per stage as JSON on stderr.
         #[arg(long)]
         stats: bool,
@@ -578,6 +582,7 @@ fn run(args: Args) -> Result<(), CliError> {
             urdf,
             dot,
             overlay,
+            root,
             stats,
             json,
         } => {
@@ -592,6 +597,7 @@ fn run(args: Args) -> Result<(), CliError> {
             // A stream on stdin can be read once only.
             params.track.focus.enabled = frames != "-";
             params.track.region = detection.region(&frames, w, h)?;
+            params.model.roots = root;
             let mut source = RangedFrames::new(source, range);
             if source.is_empty() {
                 return Err(CliError::Input(format!(

@@ -44,3 +44,57 @@ fn a_named_root_is_used_and_an_unknown_one_refused() {
         "{err}"
     );
 }
+
+#[test]
+fn run_takes_the_same_root() {
+    let frames = scissors_frames();
+    let d = temp_dir("run-root");
+    let model = d.join("model.json");
+    let (default_model, keep) = (d.join("default.json"), d.join("stages"));
+    run_keep(frames, &default_model, &keep);
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&default_model).unwrap()).unwrap();
+    let joint = &m["joints"][0];
+    let (object, child) = (
+        joint["object"].as_u64().unwrap() as usize,
+        joint["child"].as_u64().unwrap(),
+    );
+    let c = child.to_string();
+    let out = run(
+        "articulate",
+        &[
+            "run",
+            frames.to_str().unwrap(),
+            "-o",
+            model.to_str().unwrap(),
+            "--root",
+            &c,
+        ],
+        None,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(&model).unwrap()).unwrap();
+    assert_eq!(m["objects"][object]["root"].as_u64(), Some(child));
+    // An unknown body: exit 1 naming the frames, and no model written.
+    let bad = d.join("bad.json");
+    let out = run(
+        "articulate",
+        &[
+            "run",
+            frames.to_str().unwrap(),
+            "-o",
+            bad.to_str().unwrap(),
+            "--root",
+            "4000",
+        ],
+        None,
+    );
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no such body"), "{err}");
+    assert!(!bad.exists());
+}
