@@ -646,6 +646,23 @@ pub fn frames_rgb(
     })))
 }
 
+/// Refuse `--root` ids that name no body of `js` (input error naming `input`).
+pub fn check_roots(
+    input: &str,
+    params: &articulate_model::ModelParams,
+    js: &articulate_joints::JointSet,
+) -> Result<(), CliError> {
+    let unknown = params.unknown_roots(js);
+    if unknown.is_empty() {
+        return Ok(());
+    }
+    Err(CliError::Input(format!(
+        "{input}: --root {unknown:?}: no such body (the scene has {} bodies, ids {:?})",
+        js.bodies.bodies.len(),
+        js.bodies.bodies.iter().map(|b| b.id).collect::<Vec<_>>()
+    )))
+}
+
 /// A grey frame as an RGB image (for drawing on).
 pub fn grey_to_rgb(grey: &articulate_track::GrayImage) -> image::RgbImage {
     image::DynamicImage::ImageLuma8(grey.to_luma8()).to_rgb8()

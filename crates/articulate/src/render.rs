@@ -277,7 +277,6 @@ impl GifWriter {
     pub fn finish(self) -> Vec<u8> {
         let GifWriter { encoder, bytes } = self;
         drop(encoder);
-        let out = std::mem::take(&mut *bytes.borrow_mut());
-        out
+        bytes.take()
     }
 }

@@ -123,6 +123,15 @@ fn link_body(name: &str) -> u32 {
         .unwrap_or_else(|| panic!("link {name:?} is not a body link"))
 }
 
+/// The URDF joint whose child is `body`'s link.
+fn joint_to(robot: &urdf_rs::Robot, body: u32) -> &urdf_rs::Joint {
+    robot
+        .joints
+        .iter()
+        .find(|u| link_body(&u.child.link) == body)
+        .expect("every body hangs from a joint")
+}
+
 fn check(object: &str, seed: u64) {
     let out = learn(object, seed);
     let model = &out.model;
@@ -173,20 +182,9 @@ fn check(object: &str, seed: u64) {
 
     // Frame-0 link frames in the image, from the parsed origins alone (every rpy is 0: frames are
     // axis-aligned with the image at frame 0, so a frame is its origin).
-    let parent_joint = |body: u32| {
-        robot
-            .joints
-            .iter()
-            .find(|u| link_body(&u.child.link) == body)
-            .expect("every body hangs from a joint")
-    };
     fn frame0(robot: &urdf_rs::Robot, body: u32, depth: usize) -> [f64; 2] {
         assert!(depth < 64, "the URDF tree has a cycle");
-        let u = robot
-            .joints
-            .iter()
-            .find(|u| link_body(&u.child.link) == body)
-            .unwrap();
+        let u = joint_to(robot, body);
         assert_eq!(*u.origin.rpy, [0.0, 0.0, 0.0]);
         let o = [u.origin.xyz[0] / SCALE, u.origin.xyz[1] / SCALE];
         if u.parent.link == "world" {
@@ -205,7 +203,7 @@ fn check(object: &str, seed: u64) {
             j.id,
             j.position
         );
-        let u = parent_joint(j.child);
+        let u = joint_to(&robot, j.child);
         let axis = *u.axis.xyz;
         match j.kind {
             JointKind::Revolute => {
@@ -242,11 +240,7 @@ fn check(object: &str, seed: u64) {
             depth: usize,
         ) -> Pose {
             assert!(depth < 64);
-            let u = robot
-                .joints
-                .iter()
-                .find(|u| link_body(&u.child.link) == body)
-                .unwrap();
+            let u = joint_to(robot, body);
             let origin = Pose {
                 theta: 0.0,
                 t: [u.origin.xyz[0] / SCALE, u.origin.xyz[1] / SCALE],

@@ -21,43 +21,11 @@ struct RigidMotion {
 
 impl RigidMotion {
     fn fit(features: &[FeatureTrack], members: &[u32]) -> RigidMotion {
-        let frames = features
-            .get(members[0] as usize)
-            .map_or(0, |f| f.positions.len());
-        let mut out = Vec::with_capacity(frames);
-        let n = members.len() as f64;
-        for k in 0..frames {
-            let (mut c0, mut ck) = ([0.0f64; 2], [0.0f64; 2]);
-            for &m in members {
-                let f = &features[m as usize];
-                c0[0] += f.positions[0][0] as f64 / n;
-                c0[1] += f.positions[0][1] as f64 / n;
-                ck[0] += f.positions[k][0] as f64 / n;
-                ck[1] += f.positions[k][1] as f64 / n;
-            }
-            let (mut dot, mut cross) = (0.0, 0.0);
-            for &m in members {
-                let f = &features[m as usize];
-                let p = [
-                    f.positions[0][0] as f64 - c0[0],
-                    f.positions[0][1] as f64 - c0[1],
-                ];
-                let q = [
-                    f.positions[k][0] as f64 - ck[0],
-                    f.positions[k][1] as f64 - ck[1],
-                ];
-                dot += p[0] * q[0] + p[1] * q[1];
-                cross += p[0] * q[1] - p[1] * q[0];
-            }
-            let theta = cross.atan2(dot);
-            let (s, c) = theta.sin_cos();
-            let t = [
-                ck[0] - (c * c0[0] - s * c0[1]),
-                ck[1] - (s * c0[0] + c * c0[1]),
-            ];
-            out.push(([c, s], t));
-        }
-        RigidMotion { frames: out }
+        let frames = articulate_graph::rigid_motion(features, members)
+            .into_iter()
+            .map(|m| ([m[0], m[1]], [m[2], m[3]]))
+            .collect();
+        RigidMotion { frames }
     }
 
     /// Largest distance, over frames, between where the motion carries the feature's frame-0

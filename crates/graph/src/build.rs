@@ -273,7 +273,7 @@ pub fn motions(features: &[FeatureTrack], tolerance_px: f32) -> Vec<Motion> {
     };
     let n = features.len();
     let frames = features.first().map_or(0, |f| f.positions.len());
-    if n < 3 || frames < 2 || !(tolerance_px > 0.0) {
+    if n < 3 || frames < 2 || tolerance_px.is_nan() || tolerance_px <= 0.0 {
         return plain();
     }
     let tol = tolerance_px as f64;
@@ -289,9 +289,10 @@ pub fn motions(features: &[FeatureTrack], tolerance_px: f32) -> Vec<Motion> {
             m[1] * q[0] + m[0] * q[1] + m[3],
         ]
     };
-    let inliers = |m: &Motion2| -> Vec<usize> {
-        (0..n)
+    let inliers = |m: &Motion2| -> Vec<u32> {
+        (0..n as u32)
             .filter(|&i| {
+                let i = i as usize;
                 let q0 = p(i, 0);
                 (1..frames).all(|k| {
                     let c = carry(&m[k], q0);
@@ -319,35 +320,8 @@ pub fn motions(features: &[FeatureTrack], tolerance_px: f32) -> Vec<Motion> {
             })
             .collect()
     };
-    let fit = |members: &[usize]| -> Motion2 {
-        let m = members.len() as f64;
-        (0..frames)
-            .map(|k| {
-                let (mut c0, mut ck) = ([0.0f64; 2], [0.0f64; 2]);
-                for &i in members {
-                    let (a, b) = (p(i, 0), p(i, k));
-                    c0 = [c0[0] + a[0] / m, c0[1] + a[1] / m];
-                    ck = [ck[0] + b[0] / m, ck[1] + b[1] / m];
-                }
-                let (mut dt, mut cr) = (0.0, 0.0);
-                for &i in members {
-                    let (a, b) = (p(i, 0), p(i, k));
-                    let (x, y) = ([a[0] - c0[0], a[1] - c0[1]], [b[0] - ck[0], b[1] - ck[1]]);
-                    dt += x[0] * y[0] + x[1] * y[1];
-                    cr += x[0] * y[1] - x[1] * y[0];
-                }
-                let (sn, cs) = cr.atan2(dt).sin_cos();
-                [
-                    cs,
-                    sn,
-                    ck[0] - (cs * c0[0] - sn * c0[1]),
-                    ck[1] - (sn * c0[0] + cs * c0[1]),
-                ]
-            })
-            .collect()
-    };
     // Hypotheses: feature i with the one half the list away, for evenly spaced i.
-    let mut best: Vec<usize> = Vec::new();
+    let mut best: Vec<u32> = Vec::new();
     let step = (n / BACKGROUND_HYPOTHESES).max(1);
     for i in (0..n).step_by(step).take(BACKGROUND_HYPOTHESES) {
         let j = (i + n / 2) % n;
@@ -362,7 +336,7 @@ pub fn motions(features: &[FeatureTrack], tolerance_px: f32) -> Vec<Motion> {
     if best.len() < 3 {
         return plain();
     }
-    let background = fit(&best);
+    let background = rigid_motion(features, &best);
     // Still camera: the motion moves no corner of the features' extent by half the tolerance.
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     for i in 0..n {
@@ -391,6 +365,45 @@ pub fn motions(features: &[FeatureTrack], tolerance_px: f32) -> Vec<Motion> {
                 })
                 .fold(0.0f64, f64::max) as f32;
             Motion::from_travel(travel, tolerance_px)
+        })
+        .collect()
+}
+
+/// The least-squares rigid motion (2-D Kabsch) of the features `members` from frame 0 to every
+/// frame: per frame `[cos θ, sin θ, tx, ty]`, taking a frame-0 position `p` to `R(θ) p + t`.
+/// Empty when `members` is.
+pub fn rigid_motion(features: &[FeatureTrack], members: &[u32]) -> Vec<[f64; 4]> {
+    let Some(&first) = members.first() else {
+        return Vec::new();
+    };
+    let frames = features[first as usize].positions.len();
+    let p = |i: u32, k: usize| {
+        let q = features[i as usize].positions[k];
+        [q[0] as f64, q[1] as f64]
+    };
+    let m = members.len() as f64;
+    (0..frames)
+        .map(|k| {
+            let (mut c0, mut ck) = ([0.0f64; 2], [0.0f64; 2]);
+            for &i in members {
+                let (a, b) = (p(i, 0), p(i, k));
+                c0 = [c0[0] + a[0] / m, c0[1] + a[1] / m];
+                ck = [ck[0] + b[0] / m, ck[1] + b[1] / m];
+            }
+            let (mut dt, mut cr) = (0.0, 0.0);
+            for &i in members {
+                let (a, b) = (p(i, 0), p(i, k));
+                let (x, y) = ([a[0] - c0[0], a[1] - c0[1]], [b[0] - ck[0], b[1] - ck[1]]);
+                dt += x[0] * y[0] + x[1] * y[1];
+                cr += x[0] * y[1] - x[1] * y[0];
+            }
+            let (sn, cs) = cr.atan2(dt).sin_cos();
+            [
+                cs,
+                sn,
+                ck[0] - (cs * c0[0] - sn * c0[1]),
+                ck[1] - (sn * c0[0] + cs * c0[1]),
+            ]
         })
         .collect()
 }

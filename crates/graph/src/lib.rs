@@ -33,7 +33,7 @@
 mod build;
 
 pub use build::{
-    build_graph, derive_tolerance, distance_ranges, motions, Motion, Tolerance,
+    build_graph, derive_tolerance, distance_ranges, motions, rigid_motion, Motion, Tolerance,
     BACKGROUND_HYPOTHESES, MOVING_MIN_PX, RIGID_NEIGHBOURS, STATIC_MOVING_MULTIPLE,
 };
 

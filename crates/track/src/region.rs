@@ -138,16 +138,8 @@ impl Mask {
     /// Read a mask image (PNG, JPEG); errors name the file.
     pub fn open(path: impl AsRef<std::path::Path>) -> Result<Mask, TrackError> {
         let path = path.as_ref();
-        let file = path.display().to_string();
-        let reader = image::ImageReader::open(path).map_err(|e| TrackError::io(&file, e))?;
-        let reader = reader
-            .with_guessed_format()
-            .map_err(|e| TrackError::io(&file, e))?;
-        let img = reader.decode().map_err(|e| TrackError::Decode {
-            file: file.clone(),
-            message: e.to_string(),
-        })?;
-        Ok(Mask::from_image(&img, &file))
+        let img = crate::source::decode_image(path)?;
+        Ok(Mask::from_image(&img, &path.display().to_string()))
     }
 
     /// The name given (the file, for [`Mask::open`]).

@@ -16,6 +16,19 @@ pub const MAX_PIXELS: u64 = 1 << 28;
 /// Largest width or height (the limit of the tracks file).
 pub const MAX_SIDE: u32 = 1 << 16;
 
+/// Decode an image file (PNG, JPEG; the format guessed from its bytes); errors name the file.
+pub(crate) fn decode_image(path: &Path) -> Result<image::DynamicImage, TrackError> {
+    let file = path.display().to_string();
+    let reader = image::ImageReader::open(path).map_err(|e| TrackError::io(&file, e))?;
+    let reader = reader
+        .with_guessed_format()
+        .map_err(|e| TrackError::io(&file, e))?;
+    reader.decode().map_err(|e| TrackError::Decode {
+        file,
+        message: e.to_string(),
+    })
+}
+
 /// Compare two file names in natural order: runs of digits compare by value (`frame9` before
 /// `frame10`), the rest character by character; equal-valued names fall back to plain order.
 pub fn natural_cmp(a: &str, b: &str) -> Ordering {
@@ -205,14 +218,7 @@ impl FolderSource {
 
     fn decode(&mut self, path: &Path) -> Result<GrayImage, TrackError> {
         let file = path.display().to_string();
-        let reader = image::ImageReader::open(path).map_err(|e| TrackError::io(&file, e))?;
-        let reader = reader
-            .with_guessed_format()
-            .map_err(|e| TrackError::io(&file, e))?;
-        let img = reader.decode().map_err(|e| TrackError::Decode {
-            file: file.clone(),
-            message: e.to_string(),
-        })?;
+        let img = decode_image(path)?;
         let (w, h) = (img.width(), img.height());
         match self.size {
             None => self.size = Some((w, h)),

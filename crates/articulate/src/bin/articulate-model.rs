@@ -14,20 +14,7 @@ fn run(args: Args) -> Result<(), CliError> {
         roots: args.root.clone(),
         ..ModelParams::default()
     };
-    let unknown = params.unknown_roots(&joints);
-    if !unknown.is_empty() {
-        return Err(CliError::Input(format!(
-            "{}: --root {unknown:?}: no such body (the scene has {} bodies, ids {:?})",
-            cli::input_name(&args.input),
-            joints.bodies.bodies.len(),
-            joints
-                .bodies
-                .bodies
-                .iter()
-                .map(|b| b.id)
-                .collect::<Vec<_>>()
-        )));
-    }
+    cli::check_roots(&cli::input_name(&args.input), &params, &joints)?;
     let model = articulate_model::build_model(&joints, &params);
     tracing::info!(
         bodies = model.bodies.len(),
