@@ -191,19 +191,7 @@ where
     times.track_s = t.elapsed().as_secs_f64();
     keep_file(keep, "tracks.bin", &tb)?;
     let (tracks, joints) = analyse(&tb, params, keep, &mut times)?;
-    let unknown = params.model.unknown_roots(&joints);
-    if !unknown.is_empty() {
-        return Err(CliError::Input(format!(
-            "{source_name}: --root {unknown:?}: no such body (the scene has {} bodies, ids {:?})",
-            joints.bodies.bodies.len(),
-            joints
-                .bodies
-                .bodies
-                .iter()
-                .map(|b| b.id)
-                .collect::<Vec<_>>()
-        )));
-    }
+    crate::cli::check_roots(source_name, &params.model, &joints)?;
     let t = Instant::now();
     let model = articulate_model::build_model(&joints, &params.model);
     times.model_s = t.elapsed().as_secs_f64();
