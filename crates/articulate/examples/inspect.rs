@@ -285,7 +285,9 @@ fn main() {
                 .link_point_in_frame(l, [p0[0] as f64, p0[1] as f64], end)
                 .unwrap();
             let got = t.positions[end];
-            if std::env::var("PERFRAME").is_ok() && on > 430 {
+            if std::env::var("PERFRAME").is_ok_and(|v| v.parse::<usize>().ok() == Some(l))
+                && t.end.is_none()
+            {
                 let errs: Vec<String> = (0..t.positions.len())
                     .step_by(5)
                     .map(|k| {

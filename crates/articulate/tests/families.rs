@@ -117,7 +117,7 @@ fn folding_rule() {
 
 #[test]
 fn pocket_knife() {
-    // 19 of 30 right. Seed 0 is one of the ten where the saw (the pushed link, under the
+    // 20 of 30 right. Seed 0 is one of the nine where the saw (the pushed link, under the
     // fingertip and the finger) keeps too few features for a body: handle, blade and the blade's
     // pin are still right.
     correct("pocket-knife", 2);
@@ -127,14 +127,15 @@ fn pocket_knife() {
 
 #[test]
 fn caliper() {
-    // 29 of 30 right (seed 6 takes the slide for a revolute joint about a distant point).
+    // 30 of 30 right (seed 6 took the slide for a revolute joint about a distant point before the
+    // graph's local motions left out neighbours they do not carry).
     correct("caliper", 0);
     correct("caliper", 1);
 }
 
 #[test]
 fn scissors_and_pliers() {
-    // 26 of 30 right. In seed 12 the scissors' manipulator reaches in over the pliers and hides
+    // 27 of 30 right. In seed 12 the scissors' manipulator reaches in over the pliers and hides
     // most of them; the scissors (links 0, 1) are still right.
     correct("scissors-and-pliers", 0);
     let s = partly("scissors-and-pliers", 12, &[0, 1], &[0], 3.0, 1);
@@ -154,23 +155,24 @@ fn scissors_moving_camera() {
 
 #[test]
 fn toy_on_poster() {
-    // 26 of 30 right (15 of 30 on the wood table). In seed 0 the slide is taken for a revolute
-    // joint; every link is one body and both hinges are found, one of them 6.3 px off (the
-    // pivot p95 of the family is 2.2 px).
+    // 29 of 30 right (24 of 30 on the wood table). Seed 0 took the slide for a revolute joint
+    // before the graph's local motions left out neighbours they do not carry; seed 4 splits the
+    // board in two.
+    correct("toy-on-poster", 0);
     correct("toy-on-poster", 1);
-    partly("toy-on-poster", 0, &[0, 1, 2, 3], &[1, 2], 8.0, 1);
+    partly("toy-on-poster", 4, &[1, 2, 3], &[], 3.0, 1);
 }
 
 #[test]
 fn pliers_harsh_light() {
-    // 28 of 30 right.
+    // 29 of 30 right.
     correct("pliers-harsh-light", 0);
     correct("pliers-harsh-light", 1);
 }
 
 #[test]
 fn stapler_reach_over() {
-    // 30 of 30 right.
+    // 29 of 30 right.
     correct("stapler-reach-over", 0);
     correct("stapler-reach-over", 1);
 }

@@ -451,10 +451,33 @@ impl LocalMotion {
                 members.push(j);
             }
         }
-        if members.len() < 3 {
-            return None;
+        // A neighbour may keep its distance to `i` and still not move with it (a feature drifting
+        // along the circle about `i`, one across a hinge close to it): least squares would follow
+        // it. Refit without the member the fit carries worst until every member is carried within
+        // the tolerance.
+        loop {
+            if members.len() < 3 {
+                return None;
+            }
+            let fit = LocalMotion::fit(features, &members);
+            let worst = members
+                .iter()
+                .enumerate()
+                .skip(1)
+                .map(|(k, &j)| (fit.carry_error(&features[j].positions), k))
+                .max_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)));
+            match worst {
+                Some((e, k)) if e > tol => {
+                    members.remove(k);
+                }
+                _ => return Some(fit),
+            }
         }
-        let frames = features[i].positions.len();
+    }
+
+    /// The least-squares rigid motion (rotation and translation per frame) of `members`.
+    fn fit(features: &[FeatureTrack], members: &[usize]) -> LocalMotion {
+        let frames = features[members[0]].positions.len();
         let m = members.len() as f32;
         let centre = |t: usize| {
             let (sx, sy) = members.iter().fold((0.0, 0.0), |a, &k| {
@@ -480,7 +503,7 @@ impl LocalMotion {
         for t in 0..frames {
             let ct = centre(t);
             let (mut sxx, mut sxy) = (0.0f32, 0.0f32);
-            for &k in &members {
+            for &k in members {
                 let a = features[k].positions[0];
                 let b = features[k].positions[t];
                 let (ax, ay) = (a[0] - c0[0], a[1] - c0[1]);
@@ -496,11 +519,11 @@ impl LocalMotion {
             });
             centroid.push(ct);
         }
-        Some(LocalMotion {
+        LocalMotion {
             centroid,
             rotation,
             radius,
-        })
+        }
     }
 
     /// Largest distance, over frames, between where this motion carries `q`'s frame-0 position
@@ -740,6 +763,82 @@ mod tests {
                 g.tolerance
             );
         }
+    }
+
+    #[test]
+    fn a_neighbour_that_keeps_its_distance_but_not_the_motion_does_not_cut_edges() {
+        // A thin link turning 0.6 rad about (100, 240) while sliding right: a compact group of
+        // features at its root and a row out to its tip 110 px away. Three features next to the
+        // root feature 0 follow it without turning (texture of the table at the link's outline,
+        // dragged along): their distance to feature 0 stays constant, so they are among its
+        // nearest constant-distance neighbours, but they do not move with the link.
+        let pivot = [100.0f32, 240.0];
+        let mut local: Vec<[f32; 2]> = Vec::new();
+        for k in 0..6 {
+            local.push([10.0 + 7.0 * (k / 2) as f32, -4.0 + 8.0 * (k % 2) as f32]);
+        }
+        for k in 0..8 {
+            local.push([40.0 + 10.0 * k as f32, (k % 3) as f32 - 1.0]);
+        }
+        let pose = |f: usize, q: [f32; 2]| {
+            let th = 0.6 * f as f32 / 39.0;
+            let (sn, cs) = th.sin_cos();
+            [
+                pivot[0] + cs * q[0] - sn * q[1] + 0.5 * f as f32,
+                pivot[1] + sn * q[0] + cs * q[1],
+            ]
+        };
+        let mut features: Vec<FeatureTrack> = local
+            .iter()
+            .enumerate()
+            .map(|(i, &q)| FeatureTrack {
+                id: i as u32,
+                positions: (0..40).map(|f| pose(f, q)).collect(),
+            })
+            .collect();
+        for (k, off) in [[-3.0f32, -5.0], [-5.0, 3.0], [2.0, -6.0]]
+            .into_iter()
+            .enumerate()
+        {
+            let positions = (0..40)
+                .map(|f| {
+                    let p = features[0].positions[f];
+                    [p[0] + off[0], p[1] + off[1]]
+                })
+                .collect();
+            features.push(FeatureTrack {
+                id: 100 + k as u32,
+                positions,
+            });
+        }
+        let mut b = TrackSetBuilder::new(TrackHeader::new(640, 480, "t"));
+        for f in 0..40u32 {
+            b.push(&FrameRecord {
+                frame: f,
+                points: features
+                    .iter()
+                    .map(|t| {
+                        let p = t.positions[f as usize];
+                        TrackPoint::tracked(t.id, p[0], p[1])
+                    })
+                    .collect(),
+            })
+            .unwrap();
+        }
+        let params = GraphParams {
+            tolerance_px: Some(1.0),
+            ..GraphParams::default()
+        };
+        let g = build_graph(&b.build(), &params).unwrap();
+        let n = local.len() as u32;
+        let missing: Vec<[u32; 2]> = (0..n)
+            .flat_map(|i| (i + 1..n).map(move |j| [i, j]))
+            .filter(|e| !g.edges.contains(e))
+            .collect();
+        assert!(
+            missing.is_empty(),
+            "link pairs without an edge: {missing:?}"
+        );
     }
 
     #[test]

@@ -585,8 +585,18 @@ fn fb_levels(moved: f32) -> usize {
     levels
 }
 
+/// Pyramid levels of the second attempt at a feature the full pyramid lost (see [`track_feature`]).
+const RETRY_LEVELS: usize = 2;
+
 /// Track one feature from `prev` to `next`; the status and the new position (the old one when lost).
-#[allow(clippy::too_many_arguments)]
+///
+/// A feature that fails on the full pyramid is tried once more on the finest [`RETRY_LEVELS`]
+/// levels alone. At the coarse levels the window spans many times its size, and a strong edge
+/// moving nearby -- the manipulator's dark fingertip arriving beside a still link -- can drag the
+/// coarse estimate away from a point that barely moved, which the finer levels then cannot
+/// recover; the short pyramid starts at the point and sees only its own neighbourhood. Both
+/// attempts face the same residual, correlation and forward–backward tests, and only failing
+/// features (a few per frame) pay for the second.
 fn track_feature(
     prev: &Pyramid,
     next: &Pyramid,
@@ -596,8 +606,32 @@ fn track_feature(
     size: (f32, f32),
     scratch: &mut Scratch,
 ) -> (Status, [f32; 2]) {
+    let first = track_feature_on(prev, next, p, params, cfg, size, scratch, usize::MAX);
+    if !matches!(first.0, Status::Diverged | Status::ForwardBackward)
+        || prev.n.min(next.n) <= RETRY_LEVELS
+    {
+        return first;
+    }
+    match track_feature_on(prev, next, p, params, cfg, size, scratch, RETRY_LEVELS) {
+        retry @ (Status::Tracked, _) => retry,
+        _ => first,
+    }
+}
+
+/// [`track_feature`] on at most `max_levels` pyramid levels.
+#[allow(clippy::too_many_arguments)]
+fn track_feature_on(
+    prev: &Pyramid,
+    next: &Pyramid,
+    p: [f32; 2],
+    params: &TrackerParams,
+    cfg: &LkConfig,
+    size: (f32, f32),
+    scratch: &mut Scratch,
+    max_levels: usize,
+) -> (Status, [f32; 2]) {
     let (w, joint) = (&mut scratch.window, &mut scratch.joint);
-    let pos = match lk::track_point(prev, next, p, cfg, w, joint, true, usize::MAX) {
+    let pos = match lk::track_point(prev, next, p, cfg, w, joint, true, max_levels) {
         Lk::Outside => return (Status::OutOfView, p),
         Lk::LowTexture => return (Status::LowTexture, p),
         Lk::NonFinite => return (Status::Diverged, p),
