@@ -71,6 +71,58 @@ fn main() {
         }
     }
     let g = &out.joints.bodies.graph;
+    if std::env::var("HCSDBG").is_ok() {
+        let c = articulate_cluster::hcs(g.features.len() as u32, &g.edges, &params.hcs).unwrap();
+        for (k, cl) in c.clusters.iter().enumerate() {
+            let mut m: std::collections::BTreeMap<String, usize> = Default::default();
+            for &v in cl {
+                *m.entry(label(g.features[v as usize].positions[0]))
+                    .or_insert(0) += 1;
+            }
+            println!("hcs cluster {k}: {m:?}");
+        }
+        if let Ok(want) = std::env::var("HCSSUB") {
+            let want: Vec<&str> = want.split(',').collect();
+            let vs: Vec<usize> = (0..g.features.len())
+                .filter(|&v| want.contains(&label(g.features[v].positions[0]).as_str()))
+                .collect();
+            let mut index = vec![u32::MAX; g.features.len()];
+            for (k, &v) in vs.iter().enumerate() {
+                index[v] = k as u32;
+            }
+            let induced: Vec<[u32; 2]> = g
+                .edges
+                .iter()
+                .filter_map(|e| {
+                    let (a, b) = (index[e[0] as usize], index[e[1] as usize]);
+                    (a != u32::MAX && b != u32::MAX).then_some([a.min(b), a.max(b)])
+                })
+                .collect();
+            if let Ok(path) = std::env::var("HCSDUMP") {
+                let mut txt = String::new();
+                for (k, &v) in vs.iter().enumerate() {
+                    txt += &format!(
+                        "v {k} {} {}\n",
+                        g.features[v].id,
+                        label(g.features[v].positions[0])
+                    );
+                }
+                for e in &induced {
+                    txt += &format!("e {} {}\n", e[0], e[1]);
+                }
+                std::fs::write(path, txt).unwrap();
+            }
+            let c = articulate_cluster::hcs(vs.len() as u32, &induced, &params.hcs).unwrap();
+            for (k, cl) in c.clusters.iter().enumerate() {
+                let mut m: std::collections::BTreeMap<String, usize> = Default::default();
+                for &v in cl {
+                    *m.entry(label(g.features[vs[v as usize]].positions[0]))
+                        .or_insert(0) += 1;
+                }
+                println!("sub cluster {k}: {m:?}");
+            }
+        }
+    }
     for (k, b) in out.joints.bodies.bodies.iter().enumerate() {
         let mut c = std::collections::BTreeMap::new();
         for &v in &b.vertices {

@@ -85,3 +85,26 @@ fn toy() {
     // seeds the toy's pivot p95 is 2.7 px).
     object("toy", 6, 6.0);
 }
+
+#[test]
+fn toy_block_arm_peeled_apart_by_hcs_is_recovered() {
+    // Seed 6: the block arm's 15 well-tracked features are a clique of the distance graph, but
+    // drifting features joined it to the block, and HCS cut it off vertex by vertex; the
+    // clustering recovers it from the noise (`HcsParams::recover_peeled`).
+    let t = eval::trial("toy", 6, &PipelineParams::default(), None).expect("trial runs");
+    let s = t.score.expect("scored");
+    assert!(s.structure_correct, "{:?}", s.problems);
+    let mut off = PipelineParams::default();
+    off.hcs.recover_peeled = false;
+    let s = eval::trial("toy", 6, &off, None)
+        .expect("trial runs")
+        .score
+        .expect("scored");
+    assert!(
+        s.problems
+            .iter()
+            .any(|p| p.contains("block_arm") && p.contains("no body")),
+        "{:?}",
+        s.problems
+    );
+}

@@ -90,6 +90,18 @@ pub struct HcsParams {
     /// near a hinge, a window sliding between two links), then give removed and noise features to
     /// the body that carries them within the tolerance: on. See the `rigid` module.
     pub rigid_cleanup: bool,
+    /// Recover bodies HCS peeled apart ([`crate::cluster_graph`] only, after the rigid cleanup):
+    /// on. A small body joined to a larger one through features with edges to both (features
+    /// near the hinge, features that drift along it) can be cut off vertex by vertex, since each
+    /// of its vertices has fewer edges than the cut around the whole group. Its features end as
+    /// noise, where they are still highly connected among themselves. The noise's own subgraph is
+    /// clustered, and a cluster becomes a body if it is rigid (the cleanup's test), has fewer
+    /// edges to every body than half its internal ones, and no body carries it: the median of its
+    /// features' distances from where a body's motion would put them exceeds
+    /// [`articulate_graph::STATIC_MOVING_MULTIPLE`] graph tolerances. Unlike
+    /// [`HcsParams::recluster_noise`], a fragment of an existing body (carried by it) or a group
+    /// of hinge features (attached to a body) stays noise.
+    pub recover_peeled: bool,
 }
 
 impl Default for HcsParams {
@@ -99,6 +111,7 @@ impl Default for HcsParams {
             recluster_noise: false,
             drop_drifting: true,
             rigid_cleanup: true,
+            recover_peeled: true,
             low_degree_removal: false,
             singleton_adoption: false,
             parallel: true,

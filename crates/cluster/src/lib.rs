@@ -58,7 +58,7 @@ use articulate_graph::{DistanceGraph, Motion};
 use serde::{Deserialize, Serialize};
 
 /// Layout version of the bodies file.
-pub const BODIES_VERSION: u16 = 2;
+pub const BODIES_VERSION: u16 = 3;
 
 /// Errors of the cluster stage.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -190,6 +190,23 @@ impl BodySet {
     }
 }
 
+/// The subgraph the `noise` vertices induce (of `n` vertices' `edges`), in noise-local indices;
+/// returns the noise list it is indexed by.
+fn noise_subgraph(noise: &[u32], edges: &[[u32; 2]], n: u32) -> (Vec<u32>, Vec<[u32; 2]>) {
+    let mut index = vec![u32::MAX; n as usize];
+    for (k, &v) in noise.iter().enumerate() {
+        index[v as usize] = k as u32;
+    }
+    let induced = edges
+        .iter()
+        .filter_map(|e| {
+            let (a, b) = (index[e[0] as usize], index[e[1] as usize]);
+            (a != u32::MAX && b != u32::MAX).then_some([a.min(b), a.max(b)])
+        })
+        .collect();
+    (noise.to_vec(), induced)
+}
+
 /// The cluster stage: HCS on the distance graph. Fails only on an invalid graph.
 pub fn cluster_graph(graph: DistanceGraph, params: &HcsParams) -> Result<BodySet, ClusterError> {
     graph.validate().map_err(ClusterError::InvalidGraph)?;
@@ -199,22 +216,10 @@ pub fn cluster_graph(graph: DistanceGraph, params: &HcsParams) -> Result<BodySet
     let mut c = hcs(n, &graph.edges, params)?;
     if params.recluster_noise {
         loop {
-            let noise = c.noise.clone();
-            if noise.len() < params.min_body_features.max(2) as usize {
+            if c.noise.len() < params.min_body_features.max(2) as usize {
                 break;
             }
-            let mut index = vec![u32::MAX; n as usize];
-            for (k, &v) in noise.iter().enumerate() {
-                index[v as usize] = k as u32;
-            }
-            let induced: Vec<[u32; 2]> = graph
-                .edges
-                .iter()
-                .filter_map(|e| {
-                    let (a, b) = (index[e[0] as usize], index[e[1] as usize]);
-                    (a != u32::MAX && b != u32::MAX).then_some([a.min(b), a.max(b)])
-                })
-                .collect();
+            let (noise, induced) = noise_subgraph(&c.noise, &graph.edges, n);
             let again = hcs(noise.len() as u32, &induced, params)?;
             c.min_cut_calls += again.min_cut_calls;
             if again.clusters.is_empty() {
@@ -234,6 +239,26 @@ pub fn cluster_graph(graph: DistanceGraph, params: &HcsParams) -> Result<BodySet
             &graph.features,
             graph.tolerance.tolerance_px,
             params.min_body_features as usize,
+            &mut c.clusters,
+            &mut c.noise,
+        );
+    }
+    if params.recover_peeled && c.noise.len() >= params.min_body_features.max(2) as usize {
+        let (noise, induced) = noise_subgraph(&c.noise, &graph.edges, n);
+        let again = hcs(noise.len() as u32, &induced, params)?;
+        c.min_cut_calls += again.min_cut_calls;
+        let found: Vec<Vec<u32>> = again
+            .clusters
+            .into_iter()
+            .map(|cl| cl.into_iter().map(|k| noise[k as usize]).collect())
+            .collect();
+        rigid::recover_bodies(
+            &graph.features,
+            &graph.edges,
+            graph.tolerance.tolerance_px,
+            params.min_body_features as usize,
+            f64::from(articulate_graph::STATIC_MOVING_MULTIPLE),
+            found,
             &mut c.clusters,
             &mut c.noise,
         );
@@ -333,6 +358,7 @@ mod tests {
         g.features = features;
         let params = HcsParams {
             rigid_cleanup: false,
+            recover_peeled: false,
             ..HcsParams::default()
         };
         let set = cluster_graph(g.clone(), &params).unwrap();
@@ -354,6 +380,7 @@ mod tests {
         let hcs_only = HcsParams {
             rigid_cleanup: false,
             drop_drifting: false,
+            recover_peeled: false,
             ..HcsParams::default()
         };
         let set = cluster_graph(graph(p.n, p.edges.clone()), &hcs_only).unwrap();

@@ -105,6 +105,87 @@ pub(crate) fn rigid_cleanup(
     noise.sort_unstable();
 }
 
+/// Bodies HCS peeled apart (see [`crate::HcsParams::recover_peeled`]): clusters of the noise's
+/// own subgraph (`noise_clusters`) that stay rigid (members carried within `tolerance_px` by
+/// their fitted motion, strays removed as in [`rigid_cleanup`]), have fewer edges to every body
+/// than half their internal ones, and that no body carries (the median of their members' strays
+/// from every body's motion exceeds `apart` tolerances). They become bodies; the rest stays noise.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn recover_bodies(
+    features: &[FeatureTrack],
+    edges: &[[u32; 2]],
+    tolerance_px: f32,
+    min_size: usize,
+    apart: f64,
+    noise_clusters: Vec<Vec<u32>>,
+    clusters: &mut Vec<Vec<u32>>,
+    noise: &mut Vec<u32>,
+) {
+    let tol = tolerance_px as f64;
+    let min_size = min_size.max(2);
+    let bodies: Vec<RigidMotion> = clusters
+        .iter()
+        .map(|c| RigidMotion::fit(features, c))
+        .collect();
+    for mut members in noise_clusters {
+        let ok = loop {
+            if members.len() < min_size {
+                break false;
+            }
+            let motion = RigidMotion::fit(features, &members);
+            let (worst, stray) = members
+                .iter()
+                .enumerate()
+                .map(|(i, &m)| (i, motion.stray(&features[m as usize])))
+                .fold((0, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a });
+            if stray <= tol {
+                break true;
+            }
+            members.remove(worst);
+        };
+        if !ok {
+            continue;
+        }
+        let apart_from_all = bodies.iter().all(|b| {
+            let mut s: Vec<f64> = members
+                .iter()
+                .map(|&m| b.stray(&features[m as usize]))
+                .collect();
+            s.sort_by(f64::total_cmp);
+            s[s.len() / 2] > apart * tol
+        });
+        // Edges inside the candidate against edges to each body.
+        let mut label = vec![usize::MAX; features.len()];
+        for (k, c) in clusters.iter().enumerate() {
+            for &v in c {
+                label[v as usize] = k;
+            }
+        }
+        members.sort_unstable();
+        let inside = |v: u32| members.binary_search(&v).is_ok();
+        let mut within = 0usize;
+        let mut to = vec![0usize; clusters.len()];
+        for e in edges {
+            let (a, b) = (inside(e[0]), inside(e[1]));
+            if a && b {
+                within += 1;
+            } else if a || b {
+                let o = if a { e[1] } else { e[0] };
+                if label[o as usize] != usize::MAX {
+                    to[label[o as usize]] += 1;
+                }
+            }
+        }
+        let detached = to.iter().all(|&t| 2 * t < within);
+        if apart_from_all && detached {
+            noise.retain(|v| !members.contains(v));
+            members.sort_unstable();
+            clusters.push(members);
+        }
+    }
+    clusters.sort_by(|a, b| b.len().cmp(&a.len()).then(a[0].cmp(&b[0])));
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -175,5 +256,85 @@ mod tests {
         rigid_cleanup(&features, 1.0, 4, &mut clusters, &mut noise);
         assert!(clusters.is_empty());
         assert_eq!(noise, vec![0, 1, 2, 6]);
+    }
+
+    #[test]
+    fn a_peeled_link_is_recovered_but_fragments_and_attached_groups_stay_noise() {
+        let frames = 20;
+        let still = |_k: usize| (0.0f32, [0.0f32, 0.0], [0.0f32, 0.0]);
+        // Link B (features 8..16) turns about (100, 100) by up to 0.5 rad; A (0..8) stays.
+        let turn = |k: usize| (0.025 * k as f32, [100.0f32, 100.0], [0.0f32, 0.0]);
+        let mut features = Vec::new();
+        for i in 0..8 {
+            features.push(track(i, [40.0 + 7.0 * i as f32, 100.0], frames, still));
+        }
+        for i in 0..8 {
+            features.push(track(8 + i, [110.0 + 7.0 * i as f32, 104.0], frames, turn));
+        }
+        let clique = |vs: &[u32]| -> Vec<[u32; 2]> {
+            let mut e = Vec::new();
+            for (k, &a) in vs.iter().enumerate() {
+                for &b in &vs[k + 1..] {
+                    e.push([a.min(b), a.max(b)]);
+                }
+            }
+            e
+        };
+        let a: Vec<u32> = (0..8).collect();
+        let b: Vec<u32> = (8..16).collect();
+        let mut edges = clique(&a);
+        edges.extend(clique(&b));
+        // HCS left B as noise: it comes back as a body.
+        let mut clusters = vec![a.clone()];
+        let mut noise = b.clone();
+        recover_bodies(
+            &features,
+            &edges,
+            1.0,
+            4,
+            3.0,
+            vec![b.clone()],
+            &mut clusters,
+            &mut noise,
+        );
+        assert_eq!(clusters, vec![a.clone(), b.clone()]);
+        assert!(noise.is_empty());
+        // A group that A's motion carries is a fragment of A, not a body.
+        let mut clusters = vec![(0..4).collect::<Vec<u32>>()];
+        let mut noise: Vec<u32> = (4..8).collect();
+        let fragment = noise.clone();
+        recover_bodies(
+            &features,
+            &edges,
+            1.0,
+            4,
+            3.0,
+            vec![fragment],
+            &mut clusters,
+            &mut noise,
+        );
+        assert_eq!(clusters.len(), 1);
+        assert_eq!(noise, (4..8).collect::<Vec<u32>>());
+        // B joined to A by more edges than half of its own (features at a hinge): stays noise.
+        let mut attached = edges.clone();
+        for &u in &b {
+            for &v in &a {
+                attached.push([v, u]);
+            }
+        }
+        let mut clusters = vec![a.clone()];
+        let mut noise = b.clone();
+        recover_bodies(
+            &features,
+            &attached,
+            1.0,
+            4,
+            3.0,
+            vec![b.clone()],
+            &mut clusters,
+            &mut noise,
+        );
+        assert_eq!(clusters, vec![a]);
+        assert_eq!(noise, b);
     }
 }

@@ -85,7 +85,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Layout version of the joints file.
-pub const JOINTS_VERSION: u16 = 2;
+pub const JOINTS_VERSION: u16 = 3;
 
 /// Errors of the joint stage.
 #[derive(Debug, thiserror::Error)]
