@@ -94,6 +94,40 @@ pub(crate) fn fit_body(pts: Vec<Vec<P2>>) -> BodyData {
     }
 }
 
+/// A body's features that stray from its rigid motion by more than `k·σ` in some frame, σ the
+/// body's own noise (`rss_free / dof`), are left out of its fit, the worst first, one at a time,
+/// since an outlier inflates σ and bends the fit (see
+/// [`crate::JointParams::body_outlier_sigmas`]). Never below `min_features` features.
+pub(crate) fn fit_body_trimmed(pts: Vec<Vec<P2>>, k: f64, min_features: usize) -> BodyData {
+    let mut kept: Vec<usize> = (0..pts.first().map_or(0, |p| p.len())).collect();
+    let mut body = fit_body(pts.clone());
+    while kept.len() > min_features && body.dof > 0.0 && k.is_finite() {
+        let sigma2 = body.rss_free / body.dof;
+        let mut worst = vec![0.0f64; kept.len()];
+        for x in &body.pts {
+            let t = kabsch(&body.reference, x);
+            for (w, (&r, &q)) in worst.iter_mut().zip(body.reference.iter().zip(x)) {
+                *w = w.max(norm2(sub(t.apply(r), q)));
+            }
+        }
+        let (j, d2) = worst
+            .iter()
+            .copied()
+            .enumerate()
+            .fold((0, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a });
+        if !(d2 > k * k * sigma2) {
+            break;
+        }
+        kept.remove(j);
+        body = fit_body(
+            pts.iter()
+                .map(|x| kept.iter().map(|&i| x[i]).collect())
+                .collect(),
+        );
+    }
+    body
+}
+
 /// The constrained pair models.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum PairModel {
@@ -379,6 +413,63 @@ fn damped_step(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_feature_that_drifts_off_its_body_leaves_the_fit() {
+        // Ten features on a turning body with ±0.05 px of deterministic noise; feature 3 slides
+        // 1 px off it over the last 20 of 60 frames (a window a sliding part covers).
+        let shape: Vec<P2> = (0..10)
+            .map(|i| [12.0 * (i % 5) as f64, 9.0 * (i / 5) as f64])
+            .collect();
+        let noise = |t: usize, i: usize, c: usize| {
+            0.05 * (((t * 31 + i * 17 + c * 7) % 11) as f64 / 5.0 - 1.0)
+        };
+        let pts: Vec<Vec<P2>> = (0..60)
+            .map(|t| {
+                let r = Rigid {
+                    theta: 0.01 * t as f64,
+                    t: [0.5 * t as f64, 0.0],
+                };
+                shape
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &p)| {
+                        let q = r.apply(p);
+                        let slide = if i == 3 {
+                            (t as f64 - 40.0).max(0.0) / 20.0
+                        } else {
+                            0.0
+                        };
+                        [q[0] + noise(t, i, 0) + slide, q[1] + noise(t, i, 1)]
+                    })
+                    .collect()
+            })
+            .collect();
+        let all = fit_body(pts.clone());
+        let trimmed = fit_body_trimmed(pts.clone(), 5.0, 2);
+        assert_eq!(trimmed.n(), 9);
+        let sigma = |b: &BodyData| (b.rss_free / b.dof).sqrt();
+        assert!(
+            sigma(&trimmed) < 0.5 * sigma(&all),
+            "{} {}",
+            sigma(&trimmed),
+            sigma(&all)
+        );
+        assert!(sigma(&trimmed) < 0.06);
+        // Sound features stay; infinity keeps every feature.
+        let sound: Vec<Vec<P2>> = pts
+            .iter()
+            .map(|x| {
+                x.iter()
+                    .enumerate()
+                    .filter(|(i, _)| *i != 3)
+                    .map(|(_, p)| *p)
+                    .collect()
+            })
+            .collect();
+        assert_eq!(fit_body_trimmed(sound, 5.0, 2).n(), 9);
+        assert_eq!(fit_body_trimmed(pts, f64::INFINITY, 2).n(), 10);
+    }
 
     #[test]
     fn body_fit_is_exact_without_noise() {

@@ -11,9 +11,11 @@
 //!
 //! 1. **Each body's own motion.** The least-squares planar rigid transform (2-D Kabsch/Umeyama,
 //!    closed form with `atan2`) from the body's reference shape to every frame; the reference shape
-//!    is the frame-0 pose averaged over frames (generalised Procrustes). The residual of these fits,
+//!    is the frame-0 pose averaged over frames (generalised Procrustes). A feature that strays from
+//!    this motion by more than [`JointParams::body_outlier_sigmas`] of the body's own noise in some
+//!    frame is left out, the worst first, and the body refitted. The residual of these fits,
 //!    pooled over bodies with their degrees of freedom, is the tracking noise σ (px per coordinate).
-//! 2. **Four models of a pair's motion** are fitted to *all* features of both bodies in every frame
+//! 2. **Four models of a pair's motion** are fitted to the kept features of both bodies in every frame
 //!    (the maximum-likelihood fit under i.i.d. Gaussian noise; see the `fit` module): *rigid* (no
 //!    relative motion; `3F+3` parameters), *revolute* (B rotates about a point fixed in both;
 //!    `4F+4`), *prismatic* (B translates along a direction fixed in A, at a fixed relative
@@ -85,7 +87,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Layout version of the joints file.
-pub const JOINTS_VERSION: u16 = 3;
+pub const JOINTS_VERSION: u16 = 4;
 
 /// Errors of the joint stage.
 #[derive(Debug, thiserror::Error)]
@@ -329,6 +331,16 @@ pub struct JointParams {
     pub max_iterations: u32,
     /// Bodies with fewer features are not analysed (their pairs are unobserved). At least 2.
     pub min_body_features: u32,
+    /// A feature that strays from its body's rigid motion by more than this many times the
+    /// body's own noise σ (`rss/dof` of its rigid fit) in some frame is left out of the joint
+    /// fits, the worst first, one at a time: 5. The clustering keeps a feature that its body's
+    /// motion carries within the graph's tolerance (about a pixel), several times the tracking
+    /// noise the joint models are scored against, and a window partly covered by a sliding part
+    /// drifts by that much in some frames and bends the fit (a slide then turns by a fraction of
+    /// a degree, like a hinge far away). Under Gaussian noise a 2-D residual exceeds 5σ with
+    /// probability e^-12.5 ≈ 4·10^-6 per frame, so a sound feature of a 60-frame track is left
+    /// out about once in 4000. `f64::INFINITY` keeps every feature.
+    pub body_outlier_sigmas: f64,
 }
 
 impl Default for JointParams {
@@ -341,6 +353,7 @@ impl Default for JointParams {
             pivot_prior_scale: 4.0,
             max_iterations: 100,
             min_body_features: 2,
+            body_outlier_sigmas: 5.0,
         }
     }
 }
@@ -381,6 +394,12 @@ impl JointParams {
         }
         if self.min_body_features < 2 {
             return bad("min_body_features must be at least 2".into());
+        }
+        if !(self.body_outlier_sigmas > 0.0) {
+            return bad(format!(
+                "body_outlier_sigmas must be positive (infinity keeps every feature), got {}",
+                self.body_outlier_sigmas
+            ));
         }
         Ok(())
     }
@@ -590,7 +609,11 @@ pub fn find_joints(bodies: BodySet, params: &JointParams) -> Result<JointSet, Jo
                         .collect()
                 })
                 .collect();
-            Some(fit::fit_body(pts))
+            Some(fit::fit_body_trimmed(
+                pts,
+                params.body_outlier_sigmas,
+                params.min_body_features as usize,
+            ))
         })
         .collect();
     let sigma = match params.noise_px {
