@@ -44,6 +44,33 @@ impl RigidMotion {
     }
 }
 
+/// Remove from `members` (into `removed`) the member its fitted rigid motion carries worst while it
+/// strays more than `tol`, one at a time (an outlier also pulls the fit); the motion of what is
+/// left, or `None` once fewer than `min_size` remain (the rest stays in `members`).
+fn make_rigid(
+    features: &[FeatureTrack],
+    members: &mut Vec<u32>,
+    tol: f64,
+    min_size: usize,
+    removed: &mut Vec<u32>,
+) -> Option<RigidMotion> {
+    loop {
+        if members.len() < min_size {
+            return None;
+        }
+        let motion = RigidMotion::fit(features, members);
+        let (worst, stray) = members
+            .iter()
+            .enumerate()
+            .map(|(i, &m)| (i, motion.stray(&features[m as usize])))
+            .fold((0, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a });
+        if stray <= tol {
+            return Some(motion);
+        }
+        removed.push(members.remove(worst));
+    }
+}
+
 /// Remove from each cluster the members its rigid motion does not carry within `tolerance_px`,
 /// drop clusters left smaller than `min_size`, then give every removed or noise feature to the
 /// body that carries it best within the tolerance. Clusters stay sorted, largest first (ties by
@@ -60,22 +87,7 @@ pub(crate) fn rigid_cleanup(
     let mut loose: Vec<u32> = std::mem::take(noise);
     let mut kept: Vec<(Vec<u32>, RigidMotion)> = Vec::new();
     for mut members in std::mem::take(clusters) {
-        let motion = loop {
-            if members.len() < min_size {
-                break None;
-            }
-            let motion = RigidMotion::fit(features, &members);
-            let (worst, stray) = members
-                .iter()
-                .enumerate()
-                .map(|(i, &m)| (i, motion.stray(&features[m as usize])))
-                .fold((0, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a });
-            if stray <= tol {
-                break Some(motion);
-            }
-            loose.push(members.remove(worst));
-        };
-        match motion {
+        match make_rigid(features, &mut members, tol, min_size, &mut loose) {
             Some(m) => kept.push((members, m)),
             None => loose.extend(members),
         }
@@ -128,22 +140,7 @@ pub(crate) fn recover_bodies(
         .map(|c| RigidMotion::fit(features, c))
         .collect();
     for mut members in noise_clusters {
-        let ok = loop {
-            if members.len() < min_size {
-                break false;
-            }
-            let motion = RigidMotion::fit(features, &members);
-            let (worst, stray) = members
-                .iter()
-                .enumerate()
-                .map(|(i, &m)| (i, motion.stray(&features[m as usize])))
-                .fold((0, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a });
-            if stray <= tol {
-                break true;
-            }
-            members.remove(worst);
-        };
-        if !ok {
+        if make_rigid(features, &mut members, tol, min_size, &mut Vec::new()).is_none() {
             continue;
         }
         let apart_from_all = bodies.iter().all(|b| {
