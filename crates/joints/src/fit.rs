@@ -115,7 +115,8 @@ pub(crate) fn fit_body_trimmed(pts: Vec<Vec<P2>>, k: f64, min_features: usize) -
             .copied()
             .enumerate()
             .fold((0, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a });
-        if !(d2 > k * k * sigma2) {
+        // (NaN stops too.)
+        if d2.is_nan() || d2 <= k * k * sigma2 {
             break;
         }
         kept.remove(j);

@@ -395,7 +395,7 @@ impl JointParams {
         if self.min_body_features < 2 {
             return bad("min_body_features must be at least 2".into());
         }
-        if !(self.body_outlier_sigmas > 0.0) {
+        if self.body_outlier_sigmas.is_nan() || self.body_outlier_sigmas <= 0.0 {
             return bad(format!(
                 "body_outlier_sigmas must be positive (infinity keeps every feature), got {}",
                 self.body_outlier_sigmas
