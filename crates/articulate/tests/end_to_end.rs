@@ -5,7 +5,7 @@
 //! docs/results.md), on its first six seeds: at least `min_correct` of them must give exactly the
 //! true structure, every correct one must place each pivot within 3 px (the toy: 6 px) and each prismatic
 //! axis within 3°. (The bar is the measured rate on these seeds, a regression guard; issue 2 asks for
-//! every trial, which the wooden toy does not reach yet: 24 of 30.) In every trial, right or wrong,
+//! every trial, which the wooden toy does not reach yet: 26 of 30.) In every trial, right or wrong,
 //! the table is one body with no joint to it.
 
 use articulate::eval;

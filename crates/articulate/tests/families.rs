@@ -117,7 +117,7 @@ fn folding_rule() {
 
 #[test]
 fn pocket_knife() {
-    // 20 of 30 right. Seed 0 is one of the nine where the saw (the pushed link, under the
+    // 19 of 30 right. Seed 0 is one of those where the saw (the pushed link, under the
     // fingertip and the finger) keeps too few features for a body: handle, blade and the blade's
     // pin are still right.
     correct("pocket-knife", 2);
@@ -155,7 +155,7 @@ fn scissors_moving_camera() {
 
 #[test]
 fn toy_on_poster() {
-    // 29 of 30 right (24 of 30 on the wood table). Seed 0 took the slide for a revolute joint
+    // 29 of 30 right (26 of 30 on the wood table). Seed 0 took the slide for a revolute joint
     // before the graph's local motions left out neighbours they do not carry; seed 4 splits the
     // board in two.
     correct("toy-on-poster", 0);
@@ -172,7 +172,7 @@ fn pliers_harsh_light() {
 
 #[test]
 fn stapler_reach_over() {
-    // 29 of 30 right.
+    // 30 of 30 right.
     correct("stapler-reach-over", 0);
     correct("stapler-reach-over", 1);
 }

@@ -590,13 +590,16 @@ const RETRY_LEVELS: usize = 2;
 
 /// Track one feature from `prev` to `next`; the status and the new position (the old one when lost).
 ///
-/// A feature that fails on the full pyramid is tried once more on the finest [`RETRY_LEVELS`]
-/// levels alone. At the coarse levels the window spans many times its size, and a strong edge
-/// moving nearby -- the manipulator's dark fingertip arriving beside a still link -- can drag the
-/// coarse estimate away from a point that barely moved, which the finer levels then cannot
-/// recover; the short pyramid starts at the point and sees only its own neighbourhood. Both
-/// attempts face the same residual, correlation and forward–backward tests, and only failing
-/// features (a few per frame) pay for the second.
+/// A feature whose window no longer matches after the full pyramid (residual or correlation test:
+/// `Diverged`) is tried once more on the finest [`RETRY_LEVELS`] levels alone. At the coarse
+/// levels the window spans many times its size, and a strong edge moving nearby -- the
+/// manipulator's dark fingertip arriving beside a still link -- can drag the coarse estimate away
+/// from a point that barely moved, which the finer levels then cannot recover; the short pyramid
+/// starts at the point and sees only its own neighbourhood. The second attempt faces the same
+/// residual, correlation and forward–backward tests. A forward–backward failure is not retried:
+/// there the two directions disagree about a window that did match, which a shorter pyramid does
+/// not resolve (retrying those too kept more points but made more gross and hidden ones:
+/// `docs/benchmarks.md`).
 fn track_feature(
     prev: &Pyramid,
     next: &Pyramid,
@@ -607,9 +610,7 @@ fn track_feature(
     scratch: &mut Scratch,
 ) -> (Status, [f32; 2]) {
     let first = track_feature_on(prev, next, p, params, cfg, size, scratch, usize::MAX);
-    if !matches!(first.0, Status::Diverged | Status::ForwardBackward)
-        || prev.n.min(next.n) <= RETRY_LEVELS
-    {
+    if !matches!(first.0, Status::Diverged) || prev.n.min(next.n) <= RETRY_LEVELS {
         return first;
     }
     match track_feature_on(prev, next, p, params, cfg, size, scratch, RETRY_LEVELS) {
