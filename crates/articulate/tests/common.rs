@@ -61,6 +61,22 @@ pub fn run(name: &str, args: &[&str], stdin: Option<&[u8]>) -> Output {
     child.wait_with_output().expect("wait")
 }
 
+/// Panics, with the exit code and stderr, unless `o` is a successful run of `what`.
+pub fn assert_ok(o: &Output, what: &str) {
+    assert!(
+        o.status.success(),
+        "{what}: exit {:?}: {}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// A JSON file (a model, a summary), parsed.
+pub fn read_json(p: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
 /// `articulate run` on `frames`, writing the model to `out` and the stage files to `keep`;
 /// panics with its stderr if it fails.
 pub fn run_keep(frames: &Path, out: &Path, keep: &Path) {
@@ -76,11 +92,7 @@ pub fn run_keep(frames: &Path, out: &Path, keep: &Path) {
         ],
         None,
     );
-    assert!(
-        run.status.success(),
-        "articulate run failed: {}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    assert_ok(&run, "articulate run");
 }
 
 /// The golden stage files (`fixtures/golden/`): small valid files of every kind.

@@ -9,20 +9,11 @@ mod common;
 use std::path::Path;
 
 use articulate_traj::{ReadTracks, Status, TrackSet};
-use common::{run, scissors_frames, temp_dir};
+use common::{assert_ok, read_json, run, scissors_frames, temp_dir};
 
 fn read(path: &Path) -> ReadTracks {
     let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     articulate_traj::read_tracks(&mut &bytes[..], "test").expect("tracks")
-}
-
-fn ok(o: &std::process::Output, what: &str) {
-    assert!(
-        o.status.success(),
-        "{what}: exit {:?}: {}",
-        o.status.code(),
-        String::from_utf8_lossy(&o.stderr)
-    );
 }
 
 fn track(args: &[&str]) -> TrackSet {
@@ -30,7 +21,7 @@ fn track(args: &[&str]) -> TrackSet {
     let out = dir.join("t.tracks");
     let mut a: Vec<&str> = args.to_vec();
     a.extend(["-o", out.to_str().unwrap()]);
-    ok(
+    assert_ok(
         &run("articulate-track", &a, None),
         &format!("articulate-track {args:?}"),
     );
@@ -80,7 +71,7 @@ fn a_pattern_reads_the_matching_frames_in_natural_order() {
     // `articulate run` takes the same pattern and gives the model of the folder.
     let model = |input: &str| {
         let out = dir.join(format!("m{}.json", common::unique()));
-        ok(
+        assert_ok(
             &run(
                 "articulate",
                 &["run", input, "-o", out.to_str().unwrap()],
@@ -88,8 +79,7 @@ fn a_pattern_reads_the_matching_frames_in_natural_order() {
             ),
             "articulate run",
         );
-        let v: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+        let v: serde_json::Value = read_json(&out);
         v
     };
     let (a, b) = (model(&pattern), model(frames.to_str().unwrap()));
@@ -120,15 +110,14 @@ fn run_frames_is_a_range_as_in_the_tracker() {
         ],
         None,
     );
-    ok(&o, "articulate run --frames 10..40");
+    assert_ok(&o, "articulate run --frames 10..40");
     let kept = read(&keep.join("tracks.bin")).tracks;
     assert_eq!(kept.frames, 30);
     assert!(kept.header.source.ends_with("[frames 10..40]"));
     // The same tracks as the tracker's on the same range.
     let tracked = track(&[frames.to_str().unwrap(), "--frames", "10..40"]);
     assert_eq!(kept.tracks, tracked.tracks);
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+    let v: serde_json::Value = read_json(&model);
     assert_eq!(v["frames"], 30);
     assert!(dir.join("overlay.png").is_file());
     // render takes the same range: frame 0 of the scene is frame 10 of the folder.
@@ -148,7 +137,7 @@ fn run_frames_is_a_range_as_in_the_tracker() {
         ],
         None,
     );
-    ok(&o, "articulate render --frames 10..40");
+    assert_ok(&o, "articulate render --frames 10..40");
     // Malformed ranges are usage errors, a range past the end bad input; nothing is written.
     for (range, code) in [("40..10", 2), ("x..3", 2), ("100..", 1)] {
         let out = dir.join("bad.json");
@@ -210,7 +199,7 @@ fn run_reads_y4m_files_and_stdin() {
         ],
         Some(&stream),
     );
-    ok(&o, "articulate run - (y4m on stdin)");
+    assert_ok(&o, "articulate run - (y4m on stdin)");
     assert!(dir.join("stdin.png").is_file(), "the overlay of a stream");
     let from_file = dir.join("file.json");
     let o = run(
@@ -225,10 +214,9 @@ fn run_reads_y4m_files_and_stdin() {
         ],
         None,
     );
-    ok(&o, "articulate run clip.y4m");
+    assert_ok(&o, "articulate run clip.y4m");
     let frames_of = |p: &Path| {
-        let v: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        let v: serde_json::Value = read_json(p);
         v["frames"].as_u64().unwrap()
     };
     let n = read_frame_count(frames);
@@ -306,7 +294,7 @@ fn roi_detects_inside_the_rectangle_in_frame_coordinates() {
         (400.0f64).min(640.0 - rx) as u32,
         (300.0f64).min(480.0 - ry) as u32
     );
-    ok(
+    assert_ok(
         &run(
             "articulate",
             &["run", f, "--roi", &roi, "-o", model.to_str().unwrap()],
@@ -314,8 +302,7 @@ fn roi_detects_inside_the_rectangle_in_frame_coordinates() {
         ),
         "articulate run --roi",
     );
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+    let v: serde_json::Value = read_json(&model);
     let near = v["joints"].as_array().unwrap().iter().any(|j| {
         j["kind"] == "revolute"
             && (j["position"][0].as_f64().unwrap() - pivot[0])
@@ -407,7 +394,7 @@ fn mask_keeps_features_off_ignored_pixels_and_loses_those_that_enter_them() {
     }
     // `articulate run --mask` runs through the pipeline.
     let model = dir.join("m.json");
-    ok(
+    assert_ok(
         &run(
             "articulate",
             &[

@@ -6,22 +6,15 @@ mod common;
 
 use std::path::Path;
 
+use common::read_json;
 use serde_json::Value;
 
 fn json_of(args: &[&str]) -> Value {
     let o = common::run("articulate", args, None);
-    assert!(
-        o.status.success(),
-        "articulate {args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    common::assert_ok(&o, &format!("articulate {args:?}"));
     let text = String::from_utf8(o.stdout).expect("utf-8");
     assert_eq!(text.trim_end().lines().count(), 1, "one line: {text}");
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("not JSON ({e}): {text}"))
-}
-
-fn read_json(p: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
 fn f(v: &Value) -> f64 {

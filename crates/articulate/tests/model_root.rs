@@ -24,11 +24,7 @@ fn a_named_root_is_used_and_an_unknown_one_refused() {
         &[joints.to_str().unwrap(), "--root", &c],
         None,
     );
-    assert!(
-        named.status.success(),
-        "{}",
-        String::from_utf8_lossy(&named.stderr)
-    );
+    assert_ok(&named, "articulate-model --root");
     let m: serde_json::Value = serde_json::from_slice(&named.stdout).unwrap();
     assert_eq!(m["objects"][object]["root"].as_u64(), Some(child));
     assert_eq!(m["joints"][0]["parent"].as_u64(), Some(child));
@@ -52,8 +48,7 @@ fn run_takes_the_same_root() {
     let model = d.join("model.json");
     let (default_model, keep) = (d.join("default.json"), d.join("stages"));
     run_keep(frames, &default_model, &keep);
-    let m: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(&default_model).unwrap()).unwrap();
+    let m = read_json(&default_model);
     let joint = &m["joints"][0];
     let (object, child) = (
         joint["object"].as_u64().unwrap() as usize,
@@ -72,12 +67,8 @@ fn run_takes_the_same_root() {
         ],
         None,
     );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(&model).unwrap()).unwrap();
+    assert_ok(&out, "articulate run --root");
+    let m = read_json(&model);
     assert_eq!(m["objects"][object]["root"].as_u64(), Some(child));
     // An unknown body: exit 1 naming the frames, and no model written.
     let bad = d.join("bad.json");

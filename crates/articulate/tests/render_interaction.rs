@@ -28,11 +28,7 @@ fn the_interaction_is_drawn_frame_by_frame_and_as_a_gif() {
         ],
         None,
     );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out, "articulate render --sequence --gif");
     let n = std::fs::read_dir(frames)
         .unwrap()
         .filter(|e| {
@@ -57,7 +53,7 @@ fn the_interaction_is_drawn_frame_by_frame_and_as_a_gif() {
         .unwrap()
         .to_rgb8();
     assert_eq!(first.dimensions(), source.dimensions());
-    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(&model).unwrap()).unwrap();
+    let m = read_json(&model);
     let p = &m["joints"][0]["position"];
     let (x, y) = (p[0].as_f64().unwrap(), p[1].as_f64().unwrap());
     let px = first.get_pixel(x.round() as u32, y.round() as u32).0;

@@ -139,6 +139,13 @@ pub(crate) fn recover_bodies(
         .iter()
         .map(|c| RigidMotion::fit(features, c))
         .collect();
+    // The body of every feature (recovered bodies included as they are added).
+    let mut label = vec![usize::MAX; features.len()];
+    for (k, c) in clusters.iter().enumerate() {
+        for &v in c {
+            label[v as usize] = k;
+        }
+    }
     for mut members in noise_clusters {
         if make_rigid(features, &mut members, tol, min_size, &mut Vec::new()).is_none() {
             continue;
@@ -152,12 +159,6 @@ pub(crate) fn recover_bodies(
             s[s.len() / 2] > apart * tol
         });
         // Edges inside the candidate against edges to each body.
-        let mut label = vec![usize::MAX; features.len()];
-        for (k, c) in clusters.iter().enumerate() {
-            for &v in c {
-                label[v as usize] = k;
-            }
-        }
         members.sort_unstable();
         let inside = |v: u32| members.binary_search(&v).is_ok();
         let mut within = 0usize;
@@ -175,8 +176,10 @@ pub(crate) fn recover_bodies(
         }
         let detached = to.iter().all(|&t| 2 * t < within);
         if apart_from_all && detached {
-            noise.retain(|v| !members.contains(v));
-            members.sort_unstable();
+            noise.retain(|v| members.binary_search(v).is_err());
+            for &v in &members {
+                label[v as usize] = clusters.len();
+            }
             clusters.push(members);
         }
     }
@@ -208,21 +211,34 @@ mod tests {
         FeatureTrack { id, positions }
     }
 
-    #[test]
-    fn a_feature_of_the_other_link_leaves_and_joins_its_own_body() {
-        let frames = 20;
+    /// Over 20 frames, link A (features 0..8, a row from (40, 100)) stays still; link B
+    /// (features 8..16, a row from (110, 100 + b_dy)) turns about (100, 100) by up to 0.5 rad.
+    /// Returns the features and B's motion.
+    #[allow(clippy::type_complexity)]
+    fn two_links(b_dy: f32) -> (Vec<FeatureTrack>, fn(usize) -> (f32, [f32; 2], [f32; 2])) {
         let still = |_k: usize| (0.0f32, [0.0f32, 0.0], [0.0f32, 0.0]);
-        // Link B turns about (100, 100) by up to 0.5 rad.
-        let turn = |k: usize| (0.025 * k as f32, [100.0f32, 100.0], [0.0f32, 0.0]);
+        let turn: fn(usize) -> (f32, [f32; 2], [f32; 2]) =
+            |k| (0.025 * k as f32, [100.0, 100.0], [0.0, 0.0]);
         let mut features = Vec::new();
         for i in 0..8 {
-            features.push(track(i, [40.0 + 7.0 * i as f32, 100.0], frames, still));
+            features.push(track(i, [40.0 + 7.0 * i as f32, 100.0], 20, still));
         }
         for i in 0..8 {
-            features.push(track(8 + i, [110.0 + 7.0 * i as f32, 100.0], frames, turn));
+            features.push(track(
+                8 + i,
+                [110.0 + 7.0 * i as f32, 100.0 + b_dy],
+                20,
+                turn,
+            ));
         }
+        (features, turn)
+    }
+
+    #[test]
+    fn a_feature_of_the_other_link_leaves_and_joins_its_own_body() {
+        let (mut features, turn) = two_links(0.0);
         // Feature 16 lies on B 12 px from the hinge, but HCS put it in A's cluster.
-        features.push(track(16, [112.0, 100.0], frames, turn));
+        features.push(track(16, [112.0, 100.0], 20, turn));
         let mut clusters = vec![(0..8).chain([16]).collect::<Vec<u32>>(), (8..16).collect()];
         let mut noise = vec![];
         rigid_cleanup(&features, 1.0, 4, &mut clusters, &mut noise);
@@ -257,17 +273,7 @@ mod tests {
 
     #[test]
     fn a_peeled_link_is_recovered_but_fragments_and_attached_groups_stay_noise() {
-        let frames = 20;
-        let still = |_k: usize| (0.0f32, [0.0f32, 0.0], [0.0f32, 0.0]);
-        // Link B (features 8..16) turns about (100, 100) by up to 0.5 rad; A (0..8) stays.
-        let turn = |k: usize| (0.025 * k as f32, [100.0f32, 100.0], [0.0f32, 0.0]);
-        let mut features = Vec::new();
-        for i in 0..8 {
-            features.push(track(i, [40.0 + 7.0 * i as f32, 100.0], frames, still));
-        }
-        for i in 0..8 {
-            features.push(track(8 + i, [110.0 + 7.0 * i as f32, 104.0], frames, turn));
-        }
+        let (features, _) = two_links(4.0);
         let clique = |vs: &[u32]| -> Vec<[u32; 2]> {
             let mut e = Vec::new();
             for (k, &a) in vs.iter().enumerate() {

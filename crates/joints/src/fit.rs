@@ -35,6 +35,9 @@ pub(crate) struct BodyData {
     pub rss_static: f64,
     /// Degrees of freedom of `rss_free`: `2nF − 3F − 2n + 3` (poses and shape estimated).
     pub dof: f64,
+    /// Per feature, the largest squared distance (px²) over the frames between the fitted motion's
+    /// position and the observation.
+    pub worst_sq: Vec<f64>,
 }
 
 impl BodyData {
@@ -69,11 +72,18 @@ pub(crate) fn fit_body(pts: Vec<Vec<P2>>) -> BodyData {
         let to0 = kabsch(&avg, &pts[0]);
         reference = avg.iter().map(|&p| to0.apply(p)).collect();
     }
-    let rss_free = pts
-        .iter()
-        .zip(&poses)
-        .map(|(x, t)| rss(t, &reference, x))
-        .sum();
+    let mut worst_sq = vec![0.0f64; n];
+    let mut rss_free = 0.0;
+    for (x, t) in pts.iter().zip(&poses) {
+        // Summed per frame, then over frames (the order `rss` sums in).
+        let mut frame = 0.0;
+        for ((w, &r), &q) in worst_sq.iter_mut().zip(&reference).zip(x) {
+            let d2 = norm2(sub(t.apply(r), q));
+            frame += d2;
+            *w = w.max(d2);
+        }
+        rss_free += frame;
+    }
     let stat = kabsch_pairs(
         pts.iter()
             .flat_map(|x| reference.iter().copied().zip(x.iter().copied())),
@@ -91,6 +101,7 @@ pub(crate) fn fit_body(pts: Vec<Vec<P2>>) -> BodyData {
         rss_free,
         rss_static,
         dof,
+        worst_sq,
     }
 }
 
@@ -99,18 +110,11 @@ pub(crate) fn fit_body(pts: Vec<Vec<P2>>) -> BodyData {
 /// since an outlier inflates σ and bends the fit (see
 /// [`crate::JointParams::body_outlier_sigmas`]). Never below `min_features` features.
 pub(crate) fn fit_body_trimmed(pts: Vec<Vec<P2>>, k: f64, min_features: usize) -> BodyData {
-    let mut kept: Vec<usize> = (0..pts.first().map_or(0, |p| p.len())).collect();
-    let mut body = fit_body(pts.clone());
-    while kept.len() > min_features && body.dof > 0.0 && k.is_finite() {
+    let mut body = fit_body(pts);
+    while body.n() > min_features && body.dof > 0.0 && k.is_finite() {
         let sigma2 = body.rss_free / body.dof;
-        let mut worst = vec![0.0f64; kept.len()];
-        for x in &body.pts {
-            let t = kabsch(&body.reference, x);
-            for (w, (&r, &q)) in worst.iter_mut().zip(body.reference.iter().zip(x)) {
-                *w = w.max(norm2(sub(t.apply(r), q)));
-            }
-        }
-        let (j, d2) = worst
+        let (j, d2) = body
+            .worst_sq
             .iter()
             .copied()
             .enumerate()
@@ -119,12 +123,11 @@ pub(crate) fn fit_body_trimmed(pts: Vec<Vec<P2>>, k: f64, min_features: usize) -
         if d2.is_nan() || d2 <= k * k * sigma2 {
             break;
         }
-        kept.remove(j);
-        body = fit_body(
-            pts.iter()
-                .map(|x| kept.iter().map(|&i| x[i]).collect())
-                .collect(),
-        );
+        let mut pts = body.pts;
+        for x in &mut pts {
+            x.remove(j);
+        }
+        body = fit_body(pts);
     }
     body
 }
