@@ -38,6 +38,7 @@ pub fn stage_command(name: &str) -> Option<clap::Command> {
 const TRACK_EXAMPLES: &str = "Examples:
   articulate-track frames/ -o scissors.tracks
   articulate-track 'frames/*.png' --frames 10..70 --roi 100,50,400,300 --mask robot.png -o clip.tracks
+  articulate-track push_1/ push_2/ -o scene.tracks   # two recordings that continue one another
   ffmpeg -i clip.mp4 -f yuv4mpegpipe - | articulate-track - -o clip.tracks
   articulate-track frames/ | articulate-graph | articulate-cluster | articulate-joints | articulate-model > model.json";
 
@@ -45,15 +46,19 @@ const TRACK_EXAMPLES: &str = "Examples:
 ///
 /// FRAMES is a folder of PNG/JPEG frames (natural name order), a quoted file-name pattern with `*`
 /// or `?` in its last component (`'frames/*.png'`, natural order), a `.y4m` file, or `-` for a y4m
-/// stream on stdin (as `ffmpeg -f yuv4mpegpipe -` writes it). The tracks stream is written frame
+/// stream on stdin (as `ffmpeg -f yuv4mpegpipe -` writes it). Several FRAMES are several
+/// recordings of one scene that continue one another (the robot pushed again from where the
+/// last push left the object, the camera still): they are tracked as one sequence, so a joint must
+/// explain the motion of every push. The tracks stream is written frame
 /// by frame; with `-o PATH` it is written to a hidden partial file beside PATH and renamed when
 /// complete (a killed run leaves the partial file, which `articulate-traj recover` reads).
 #[derive(Parser)]
 #[command(name = "articulate-track", version, about, long_about, after_help = TRACK_EXAMPLES)]
 pub struct TrackArgs {
     /// Frames: a folder, a quoted pattern (`'frames/*.png'`), a `.y4m` file, or `-` (y4m on
-    /// stdin).
-    pub frames: String,
+    /// stdin). Several: recordings that continue one another, tracked as one sequence.
+    #[arg(required = true, num_args = 1.., value_parser = clap::value_parser!(String))]
+    pub frames: Vec<String>,
     /// Output tracks file (default: stdout).
     #[arg(short, long)]
     pub output: Option<PathBuf>,

@@ -422,12 +422,43 @@ impl DetectionArgs {
     }
 }
 
-/// Where frames come from: a folder (or the files a pattern matches), or a y4m stream.
+/// The FRAMES a command line names: one recording, or several recordings of one scene that
+/// continue one another (each starts where the previous one left the scene, seen by the same
+/// camera), tracked as one sequence. Shown joined by ` + `.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Inputs(pub Vec<String>);
+
+impl Inputs {
+    /// Whether the frames are a stream on stdin (read once only).
+    pub fn is_stdin(&self) -> bool {
+        self.0.iter().any(|i| i == "-")
+    }
+}
+
+impl std::fmt::Display for Inputs {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0.join(" + "))
+    }
+}
+
+/// Where frames come from: a folder (or the files a pattern matches), a y4m stream, or several
+/// of those one after the other.
 pub enum FrameSource {
     /// Image files, in natural order.
     Files(articulate_track::FolderSource),
     /// A YUV4MPEG2 file or stdin.
     Y4m(articulate_track::Y4mSource<Box<dyn Read>>),
+    /// Recordings read one after the other.
+    Chain(Chain),
+}
+
+/// Several frame sources read one after the other (see [`Inputs`]).
+pub struct Chain {
+    parts: std::collections::VecDeque<FrameSource>,
+    /// Every frame file, when every part is files.
+    files: Option<Vec<PathBuf>>,
+    /// Number of frames, when every part knows its own.
+    len: Option<usize>,
 }
 
 impl Iterator for FrameSource {
@@ -436,6 +467,20 @@ impl Iterator for FrameSource {
         match self {
             FrameSource::Files(f) => f.next(),
             FrameSource::Y4m(y) => y.read_frame().transpose(),
+            FrameSource::Chain(c) => loop {
+                let part = c.parts.front_mut()?;
+                match part.next() {
+                    Some(Err(e)) => {
+                        // Stop after an error: the sequence is broken.
+                        c.parts.clear();
+                        return Some(Err(e));
+                    }
+                    Some(frame) => return Some(frame),
+                    None => {
+                        c.parts.pop_front();
+                    }
+                }
+            },
         }
     }
 }
@@ -446,6 +491,7 @@ impl FrameSource {
         match self {
             FrameSource::Files(f) => Some(f.len()),
             FrameSource::Y4m(_) => None,
+            FrameSource::Chain(c) => c.len,
         }
     }
     /// Whether it is known to hold no frame (never for an opened folder or pattern: those are
@@ -458,15 +504,57 @@ impl FrameSource {
         match self {
             FrameSource::Files(f) => Some(f.files()),
             FrameSource::Y4m(_) => None,
+            FrameSource::Chain(c) => c.files.as_deref(),
         }
     }
 }
 
-/// Open the frames a command line names: `-` (a y4m stream on stdin), a folder of PNG/JPEG files
+/// Open the frames of every recording `inputs` names ([`open_one`] each), one after the other.
+/// Several recordings must have one frame size (an error names the one that differs), and stdin
+/// (`-`) can only be the one input. Returns the source and the frame size.
+pub fn open_frames(inputs: &Inputs) -> Result<(FrameSource, u32, u32), CliError> {
+    match inputs.0.as_slice() {
+        [] => Err(CliError::Usage("no FRAMES given".into())),
+        [one] => open_one(one),
+        several => {
+            if inputs.is_stdin() {
+                return Err(CliError::Usage(
+                    "stdin (`-`) can only be the one FRAMES, not one of several recordings".into(),
+                ));
+            }
+            let mut parts = std::collections::VecDeque::new();
+            let mut size = None;
+            for input in several {
+                let (part, w, h) = open_one(input)?;
+                match size {
+                    None => size = Some((w, h)),
+                    Some((ew, eh)) if (ew, eh) != (w, h) => {
+                        return Err(CliError::Input(format!(
+                            "{input}: frames of {w}x{h}, but the first recording's are {ew}x{eh}: \
+                             several recordings must come from one camera"
+                        )))
+                    }
+                    Some(_) => {}
+                }
+                parts.push_back(part);
+            }
+            let (w, h) = size.expect("several inputs");
+            let len = parts.iter().map(FrameSource::len).sum();
+            let files = parts
+                .iter()
+                .map(|p| p.files().map(<[PathBuf]>::to_vec))
+                .collect::<Option<Vec<_>>>()
+                .map(|v| v.concat());
+            Ok((FrameSource::Chain(Chain { parts, files, len }), w, h))
+        }
+    }
+}
+
+/// Open the frames of one recording: `-` (a y4m stream on stdin), a folder of PNG/JPEG files
 /// (natural order), a file-name pattern with `*` or `?` in its last component (`'frames/*.png'`,
 /// quoted so that the shell leaves it alone), or a `.y4m` file. Returns the source and the frame
 /// size.
-pub fn open_frames(input: &str) -> Result<(FrameSource, u32, u32), CliError> {
+pub fn open_one(input: &str) -> Result<(FrameSource, u32, u32), CliError> {
     use articulate_track::{FolderSource, Y4mSource};
     if input == "-" {
         if io::stdin().is_terminal() {
@@ -503,8 +591,8 @@ pub fn open_frames(input: &str) -> Result<(FrameSource, u32, u32), CliError> {
     Ok((FrameSource::Y4m(y), w, h))
 }
 
-/// The name of a (ranged) source in the tracks header: the input, and the range when given.
-pub fn frames_name(input: &str, range: Option<FrameRange>) -> String {
+/// The name of a (ranged) source in the tracks header: the inputs, and the range when given.
+pub fn frames_name(input: &Inputs, range: Option<FrameRange>) -> String {
     match range {
         Some(r) => format!("{input} [frames {r}]"),
         None => input.to_string(),
@@ -585,7 +673,7 @@ impl Iterator for RangedFrames {
 /// opened, to learn the frame size) the first time, `input` opened again (within `range`) after
 /// that, for the focus pass.
 pub fn reopener(
-    input: &str,
+    input: &Inputs,
     range: Option<FrameRange>,
     first: RangedFrames,
 ) -> impl FnMut() -> Result<RangedFrames, articulate_track::TrackError> + '_ {
@@ -601,7 +689,7 @@ pub fn reopener(
 /// Frame `k` of the frames `input` names within `range`, for drawing on: in colour from an image
 /// file, grey from a y4m stream. An input error names the source when it has no such frame.
 pub fn frame_rgb(
-    input: &str,
+    input: &Inputs,
     range: Option<FrameRange>,
     k: usize,
 ) -> Result<image::RgbImage, CliError> {
@@ -624,7 +712,7 @@ pub fn frame_rgb(
 /// The frames `input` names within `range`, in order, for drawing on: in colour from image
 /// files, grey from a y4m stream. Reads one frame at a time.
 pub fn frames_rgb(
-    input: &str,
+    input: &Inputs,
     range: Option<FrameRange>,
 ) -> Result<Box<dyn Iterator<Item = Result<image::RgbImage, CliError>>>, CliError> {
     let (source, _, _) = open_frames(input)?;

@@ -2,7 +2,7 @@
 
 use std::time::Instant;
 
-use articulate_sim::{family_spec, Scene, SceneSpec, FAMILIES};
+use articulate_sim::{family_spec, push_starts, Scene, SceneSpec, FAMILIES};
 use articulate_track::GrayImage;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -29,6 +29,9 @@ pub struct Trial {
     pub pipeline_s: f64,
     /// Closed-loop task outcome (with `--task`).
     pub task: Option<TaskOutcome>,
+    /// For a scene of several pushes, the score of its first recording alone: the frames up to
+    /// the second push ([`articulate_sim::push_starts`]), learned on their own.
+    pub first_recording: Option<TrialScore>,
 }
 
 /// Per body, its features' trajectories.
@@ -88,16 +91,30 @@ pub fn trial(
     let mut scene = Scene::new(&spec, seed).map_err(CliError::input)?;
     let frames = scene.explore().map_err(CliError::input)?;
     let truth = scene.truth();
+    let learn = |frames: &[image::RgbImage]| {
+        let open = || Ok(frames.iter().map(|f| Ok(GrayImage::from_rgb8(f))));
+        pipeline::run(
+            open,
+            &format!("sim:{object}:{seed}"),
+            spec.width,
+            spec.height,
+            params,
+            None,
+        )
+    };
+    // The first recording of several: what one push alone lets the pipeline conclude.
+    let first_recording = match push_starts(&spec).get(1) {
+        Some(&cut) => match learn(&frames[..cut]) {
+            Ok(out) => {
+                let model = serde_json::to_value(&out.model).map_err(CliError::input)?;
+                Some(score_model(&model, &body_tracks(&out.joints), &truth))
+            }
+            Err(_) => None,
+        },
+        None => None,
+    };
     let t = Instant::now();
-    let open = || Ok(frames.iter().map(|f| Ok(GrayImage::from_rgb8(f))));
-    let result = pipeline::run(
-        open,
-        &format!("sim:{object}:{seed}"),
-        spec.width,
-        spec.height,
-        params,
-        None,
-    );
+    let result = learn(&frames);
     let pipeline_s = t.elapsed().as_secs_f64();
     let out = match result {
         Ok(o) => o,
@@ -110,6 +127,7 @@ pub fn trial(
                 complete_features: 0,
                 pipeline_s,
                 task: None,
+                first_recording,
             })
         }
     };
@@ -138,6 +156,7 @@ pub fn trial(
         error: None,
         pipeline_s,
         task,
+        first_recording,
     })
 }
 
@@ -184,6 +203,81 @@ fn objects_of(trials: &[Trial]) -> Vec<&str> {
     let mut objects: Vec<&str> = trials.iter().map(|t| t.object.as_str()).collect();
     objects.dedup();
     objects
+}
+
+/// The figures of one row of [`recordings_table`]: a scene of several pushes, learned from its
+/// first recording alone and from all of them.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RecordingsRow {
+    /// Scene family.
+    pub object: String,
+    /// Trials of it (with both results).
+    pub trials: usize,
+    /// First recording alone: trials whose structure was right.
+    pub first_correct: usize,
+    /// First recording alone: reported joints that are wrong (coincidences among them).
+    pub first_wrong_joints: usize,
+    /// First recording alone: trials with at least one wrong joint.
+    pub first_trials_with_wrong_joints: usize,
+    /// All recordings: trials whose structure was right.
+    pub all_correct: usize,
+    /// All recordings: reported joints that are wrong.
+    pub all_wrong_joints: usize,
+    /// All recordings: trials with at least one wrong joint.
+    pub all_trials_with_wrong_joints: usize,
+}
+
+/// Several-recording results per scene (only the trials that have a first-recording score).
+pub fn recordings_rows(trials: &[Trial]) -> Vec<RecordingsRow> {
+    let wrong = |s: &TrialScore| s.joints.iter().filter(|j| !j.correct).count();
+    objects_of(trials)
+        .into_iter()
+        .filter_map(|o| {
+            let pairs: Vec<(&TrialScore, &TrialScore)> = trials
+                .iter()
+                .filter(|t| t.object == o)
+                .filter_map(|t| Some((t.first_recording.as_ref()?, t.score.as_ref()?)))
+                .collect();
+            if pairs.is_empty() {
+                return None;
+            }
+            Some(RecordingsRow {
+                object: o.to_string(),
+                trials: pairs.len(),
+                first_correct: pairs.iter().filter(|p| p.0.structure_correct).count(),
+                first_wrong_joints: pairs.iter().map(|p| wrong(p.0)).sum(),
+                first_trials_with_wrong_joints: pairs.iter().filter(|p| wrong(p.0) > 0).count(),
+                all_correct: pairs.iter().filter(|p| p.1.structure_correct).count(),
+                all_wrong_joints: pairs.iter().map(|p| wrong(p.1)).sum(),
+                all_trials_with_wrong_joints: pairs.iter().filter(|p| wrong(p.1) > 0).count(),
+            })
+        })
+        .collect()
+}
+
+/// Markdown table of [`recordings_rows`] (empty when no trial has several recordings).
+pub fn recordings_table(trials: &[Trial]) -> String {
+    let rows = recordings_rows(trials);
+    if rows.is_empty() {
+        return String::new();
+    }
+    let mut s = String::from(
+        "| scene | trials | first recording: structure correct | wrong joints (trials with any) | both recordings: structure correct | wrong joints (trials with any) |\n|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        s += &format!(
+            "| {} | {} | {} | {} ({}) | {} | {} ({}) |\n",
+            r.object,
+            r.trials,
+            r.first_correct,
+            r.first_wrong_joints,
+            r.first_trials_with_wrong_joints,
+            r.all_correct,
+            r.all_wrong_joints,
+            r.all_trials_with_wrong_joints
+        );
+    }
+    s
 }
 
 /// The figures of one row of [`structure_table`].
@@ -456,6 +550,7 @@ mod tests {
             complete_features: 0,
             pipeline_s: 0.0,
             task: None,
+            first_recording: None,
         }
     }
 

@@ -8,7 +8,7 @@ use std::time::Instant;
 use articulate::cli::{self, CliError, FrameRange, RangedFrames};
 use articulate::pipeline::{self, PipelineParams};
 use articulate::{args::STAGE_BINARIES, eval, render, task};
-use articulate_sim::{Scene, SceneSpec, PAPER_OBJECTS};
+use articulate_sim::{Scene, SceneSpec, FAMILIES, PAPER_OBJECTS};
 use articulate_track::GrayImage;
 use clap::{CommandFactory, Parser, Subcommand};
 use serde_json::json;
@@ -58,12 +58,16 @@ enum Command {
     /// Run the whole pipeline on frames (a folder, a pattern, a y4m file or stdin) and write the
     /// model.
     #[command(
-        after_help = "Examples:\n  articulate run frames/ -o model.json --urdf model.urdf\n  articulate run frames/ -o model.json --keep stages/ --overlay overlay.png --stats\n  articulate run 'clip/*.jpg' --frames 30..150 --roi 80,40,480,400 --mask robot.png -o model.json --json"
+        after_help = "Examples:\n  articulate run frames/ -o model.json --urdf model.urdf\n  articulate run frames/ -o model.json --keep stages/ --overlay overlay.png --stats\n  articulate run 'clip/*.jpg' --frames 30..150 --roi 80,40,480,400 --mask robot.png -o model.json --json\n  articulate run push_1/ push_2/ -o model.json   # two recordings of one scene, one after the other"
     )]
     Run {
         /// Frames: a folder of PNG/JPEG files (natural name order), a quoted pattern
         /// (`'frames/*.png'`), a `.y4m` file, or `-` (y4m on stdin, read once: no focus pass).
-        frames: String,
+        /// Several: recordings of one scene that continue one another (each push starting where
+        /// the last one left the object, the camera still), learned from as one sequence, so a
+        /// joint must explain every push.
+        #[arg(required = true, num_args = 1..)]
+        frames: Vec<String>,
         /// Use only frames A to B-1 of the source (`A..B`, or `A..` to the end; 0-based), as
         /// `articulate-track --frames`. Frame 0 of the model is frame A of the source.
         #[arg(long = "frames", value_name = "A..B", value_parser = cli::parse_range)]
@@ -97,13 +101,14 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Simulate one of the paper's objects being pushed; write frames and ground truth.
+    /// Simulate one of the paper's objects, or a scene family, being pushed; write frames and
+    /// ground truth.
     #[command(
-        after_help = "Examples:\n  articulate sim --object scissors --seed 0 --out scissors/\n  articulate sim --object stapler --frame-count 30 --clean --out stapler/"
+        after_help = "Examples:\n  articulate sim --object scissors --seed 0 --out scissors/\n  articulate sim --object stapler --frame-count 30 --clean --out stapler/\n  articulate sim --object two-pushes --split-pushes --out two/ && articulate run two/push_1 two/push_2 -o model.json"
     )]
     Sim {
-        /// Object name.
-        #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(PAPER_OBJECTS))]
+        /// A paper object, or a scene family (as `articulate eval --families`).
+        #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(PAPER_OBJECTS.iter().chain(FAMILIES.iter())))]
         object: String,
         /// Seed (initial pose, configuration, motion, noise).
         #[arg(long, default_value_t = 0)]
@@ -117,6 +122,11 @@ enum Command {
         /// Turn every nuisance off (lighting drift, highlights, noise, blur, shadows).
         #[arg(long)]
         clean: bool,
+        /// Write the frames of each push in its own folder, `push_1/`, `push_2/`, ..., as
+        /// separate recordings that continue one another (the ground truth, of all of them, in
+        /// the output folder).
+        #[arg(long)]
+        split_pushes: bool,
     },
     /// Run simulator trials and score them against ground truth.
     #[command(
@@ -171,8 +181,9 @@ enum Command {
     )]
     Render {
         /// Frames the scene was learned from: a folder, a quoted pattern (`'frames/*.png'`), a
-        /// `.y4m` file, or `-` (y4m on stdin).
-        frames: String,
+        /// `.y4m` file, or `-` (y4m on stdin); several recordings as given to `articulate run`.
+        #[arg(required = true, num_args = 1..)]
+        frames: Vec<String>,
         /// The scene was learned from frames A to B-1 of the source (`--frames` of
         /// `articulate run` or `articulate-track`): frame K of the scene is frame A+K of the
         /// source.
@@ -237,13 +248,19 @@ fn write_png(path: &Path, img: &image::RgbImage) -> Result<(), CliError> {
 /// Every frame of a learned scene with its overlay and trails: one PNG per frame in `sequence`,
 /// and/or one animated GIF.
 fn render_interaction(
-    frames: &str,
+    frames: &cli::Inputs,
     range: Option<FrameRange>,
     js: &articulate_joints::JointSet,
     sequence: Option<&Path>,
     gif: Option<&Path>,
 ) -> Result<(), CliError> {
-    draw_interaction(frames, cli::frames_rgb(frames, range)?, js, sequence, gif)
+    draw_interaction(
+        &frames.to_string(),
+        cli::frames_rgb(frames, range)?,
+        js,
+        sequence,
+        gif,
+    )
 }
 
 /// [`render_interaction`] on frames in hand (`source` names them in errors).
@@ -592,11 +609,12 @@ fn run(args: Args) -> Result<(), CliError> {
                         .into(),
                 ));
             }
+            let frames = cli::Inputs(frames);
             let (source, w, h) = cli::open_frames(&frames)?;
             let mut params = PipelineParams::default();
             // A stream on stdin can be read once only.
-            params.track.focus.enabled = frames != "-";
-            params.track.region = detection.region(&frames, w, h)?;
+            params.track.focus.enabled = !frames.is_stdin();
+            params.track.region = detection.region(&frames.to_string(), w, h)?;
             params.model.roots = root;
             let mut source = RangedFrames::new(source, range);
             if source.is_empty() {
@@ -606,7 +624,7 @@ fn run(args: Args) -> Result<(), CliError> {
             }
             // A stream read once keeps its last frame for the overlay.
             let last = std::rc::Rc::new(std::cell::RefCell::new(None));
-            if frames == "-" && overlay.is_some() {
+            if frames.is_stdin() && overlay.is_some() {
                 source = source.keep_last(last.clone());
             }
             tracing::info!(frames = %frames, count = ?source.len(), width = w, height = h, "run");
@@ -647,7 +665,7 @@ fn run(args: Args) -> Result<(), CliError> {
                     "overlay": path_json(overlay.as_deref()),
                     "keep": path_json(keep.as_deref()),
                 });
-                print_json(&summary_json(&frames, &result, outputs))?;
+                print_json(&summary_json(&frames.to_string(), &result, outputs))?;
             } else if output != Path::new("-") && !verbosity.quiet {
                 eprint!("{}", summary_lines(&result));
             }
@@ -659,8 +677,9 @@ fn run(args: Args) -> Result<(), CliError> {
             out,
             frame_count,
             clean,
+            split_pushes,
         } => {
-            let mut spec = SceneSpec::paper(&object)
+            let mut spec = eval::scene_spec(&object)
                 .ok_or_else(|| CliError::Usage(format!("unknown object {object:?}")))?;
             if let Some(n) = frame_count {
                 spec.frames = n;
@@ -669,10 +688,34 @@ fn run(args: Args) -> Result<(), CliError> {
                 spec.nuisances = articulate_sim::Nuisances::none();
             }
             let rec = articulate_sim::simulate(&spec, seed).map_err(CliError::input)?;
-            articulate_sim::write_recording(&rec, &out).map_err(CliError::input)?;
+            if !split_pushes {
+                articulate_sim::write_recording(&rec, &out).map_err(CliError::input)?;
+                println!(
+                    "{} frames and {} written to {}",
+                    rec.frames.len(),
+                    articulate_sim::TRUTH_FILE,
+                    out.display()
+                );
+                return Ok(());
+            }
+            // Push i is frames starts[i]..starts[i + 1]; the first recording has the approach too.
+            let mut cuts = articulate_sim::push_starts(&spec);
+            cuts[0] = 0;
+            cuts.push(rec.frames.len());
+            let mut folders = Vec::new();
+            for (i, w) in cuts.windows(2).enumerate() {
+                let dir = out.join(format!("push_{}", i + 1));
+                articulate_sim::write_frames(&rec.frames[w[0]..w[1]], &dir)
+                    .map_err(CliError::input)?;
+                folders.push(format!("{} ({} frames)", dir.display(), w[1] - w[0]));
+            }
+            articulate_sim::write_truth(&rec.truth, &out.join(articulate_sim::TRUTH_FILE))
+                .map_err(CliError::input)?;
             println!(
-                "{} frames and {} written to {}",
+                "{} frames written as {} recordings: {}; {} in {}",
                 rec.frames.len(),
+                folders.len(),
+                folders.join(", "),
                 articulate_sim::TRUTH_FILE,
                 out.display()
             );
@@ -744,6 +787,7 @@ fn run(args: Args) -> Result<(), CliError> {
                     "seeds": {"first": first_seed, "per_object": seeds},
                     "objects": eval::structure_rows(&trials),
                     "reliability": eval::reliability_rows(&trials),
+                    "recordings": eval::recordings_rows(&trials),
                     "task": task.then(|| eval::task_rows(&trials, TASK_TOLERANCE_DEG)),
                     "target_deg": task.then_some(angle),
                     "seconds": start.elapsed().as_secs_f64(),
@@ -755,6 +799,12 @@ fn run(args: Args) -> Result<(), CliError> {
                 eval::structure_table(&trials),
                 eval::reliability_table(&trials)
             );
+            let recordings = eval::recordings_table(&trials);
+            if !recordings.is_empty() {
+                text += &format!(
+                    "\nThe first recording alone against all of them (scenes of several pushes):\n\n{recordings}"
+                );
+            }
             if task {
                 text += &format!("\n{}", eval::task_table(&trials, TASK_TOLERANCE_DEG));
             }
@@ -825,6 +875,7 @@ fn run(args: Args) -> Result<(), CliError> {
             sequence,
             gif,
         } => {
+            let frames = cli::Inputs(frames);
             let js: articulate_joints::JointSet =
                 cli::read_checked(&joints, "joints", articulate_joints::JointSet::validate)?;
             let n = js.bodies.graph.frames as usize;

@@ -27,7 +27,11 @@ fn run(family: &str, seed: u64) -> TrialScore {
 
 /// The structure is right and the joints are accurate.
 fn correct(family: &str, seed: u64) {
-    let s = run(family, seed);
+    is_correct(family, seed, &run(family, seed));
+}
+
+/// [`correct`] on a trial's score.
+fn is_correct(family: &str, seed: u64, s: &TrialScore) {
     assert!(
         s.structure_correct,
         "{family} seed {seed}: {:?} (labels {:?})",
@@ -140,6 +144,23 @@ fn scissors_and_pliers() {
     correct("scissors-and-pliers", 0);
     let s = partly("scissors-and-pliers", 12, &[0, 1], &[0], 3.0, 1);
     assert!(!s.revolute_errors_px.is_empty());
+}
+
+#[test]
+fn two_pushes() {
+    // 25 of 30 right from both pushes (the 5 others: a pliers or scissors link without a body).
+    // From the first push alone, every one of the 30 has a joint that is not there (51 slides of
+    // an object against the table in all); from both, none.
+    for seed in [0, 1] {
+        let t = eval::trial("two-pushes", seed, &PipelineParams::default(), None).unwrap();
+        is_correct("two-pushes", seed, t.score.as_ref().expect("scored"));
+        let first = t.first_recording.expect("first recording scored");
+        assert!(
+            first.joints.iter().any(|j| !j.correct),
+            "seed {seed}: the first push alone should show a coincidental joint: {:?}",
+            first.problems
+        );
+    }
 }
 
 #[test]

@@ -15,6 +15,11 @@
 //!
 //! * `scissors-and-pliers`: **two articulated objects** in one scene, each pushed by its own
 //!   manipulator.
+//! * `two-pushes`: the scissors and the pliers pushed **twice**, the first push sliding both
+//!   bases without turning them ([`crate::MotionParams::straight_first_push`]): after the first
+//!   push each object moves against the table as if on a prismatic joint, and only the second
+//!   push, which turns them, shows there is none. Cut at the second push
+//!   ([`crate::push_starts`]), the frames are two recordings of one scene.
 //! * `scissors-moving-camera`: the scissors filmed by a **slowly moving camera**
 //!   ([`crate::Nuisances::camera_motion`], default magnitudes).
 //! * `toy-on-poster`: the wooden toy on the **white poster board** instead of the wood table.
@@ -24,8 +29,8 @@
 //!   ([`crate::MotionParams::reach_across`]), its arm hiding a band of the base while it comes
 //!   in, pushes and leaves.
 //!
-//! Every family keeps the default exploration (one push, 60 frames) and every other default
-//! nuisance; the paper's objects and scenes are unchanged.
+//! Every family but `two-pushes` keeps the default exploration (one push, 60 frames); every
+//! family keeps every other default nuisance; the paper's objects and scenes are unchanged.
 
 use std::f64::consts::PI;
 
@@ -35,11 +40,12 @@ use crate::paper::{paper_object, part, revolute, stadium, SCREW, STEEL};
 use crate::spec::{Background, SceneSpec};
 
 /// Names accepted by [`family_spec`].
-pub const FAMILIES: [&str; 8] = [
+pub const FAMILIES: [&str; 9] = [
     "folding-rule",
     "pocket-knife",
     "caliper",
     "scissors-and-pliers",
+    "two-pushes",
     "scissors-moving-camera",
     "toy-on-poster",
     "pliers-harsh-light",
@@ -53,6 +59,7 @@ pub fn family_description(name: &str) -> Option<&'static str> {
         "pocket-knife" => "branching: a handle with a blade and a saw hinged at its ends",
         "caliper" => "prismatic only: a vernier caliper's sliding jaw",
         "scissors-and-pliers" => "two articulated objects, two manipulators",
+        "two-pushes" => "scissors and pliers pushed twice, first without turning (two recordings)",
         "scissors-moving-camera" => "scissors, slowly moving camera",
         "toy-on-poster" => "the wooden toy on the white poster board",
         "pliers-harsh-light" => "pliers, stronger shadows and highlights",
@@ -73,6 +80,14 @@ pub fn family_spec(name: &str) -> Option<SceneSpec> {
         "caliper" => on_poster(vec![caliper()]),
         "scissors-and-pliers" => {
             on_poster(vec![paper_object("scissors")?, paper_object("pliers")?])
+        }
+        "two-pushes" => {
+            let mut spec = on_poster(vec![paper_object("scissors")?, paper_object("pliers")?]);
+            spec.motion.pushes = 2;
+            spec.motion.straight_first_push = true;
+            // Two pushes: 1.5 times the frames of one, so that each push keeps enough of them.
+            spec.frames = 90;
+            spec
         }
         "scissors-moving-camera" => {
             let mut spec = SceneSpec::paper("scissors")?;
@@ -370,7 +385,12 @@ mod tests {
                 crate::paper_object(name).is_none(),
                 "{name} shadows a paper object"
             );
-            assert_eq!(spec.frames, DEFAULT_FRAMES);
+            let frames = if name == "two-pushes" {
+                DEFAULT_FRAMES * 3 / 2
+            } else {
+                DEFAULT_FRAMES
+            };
+            assert_eq!(spec.frames, frames, "{name}");
         }
         assert!(family_spec("hammer").is_none());
         assert!(family_description("hammer").is_none());
@@ -378,6 +398,7 @@ mod tests {
         assert_eq!(family_shapes("pocket-knife"), vec![(3, 2)]);
         assert_eq!(family_shapes("caliper"), vec![(2, 1)]);
         assert_eq!(family_shapes("scissors-and-pliers"), vec![(2, 1), (2, 1)]);
+        assert_eq!(family_shapes("two-pushes"), vec![(2, 1), (2, 1)]);
         assert_eq!(family_shapes("toy-on-poster"), vec![(4, 3)]);
         for v in [
             "scissors-moving-camera",
@@ -501,6 +522,42 @@ mod tests {
             let poses = cal.link_poses(&Pose2::IDENTITY, &[d]);
             let end = poses[1].apply([78.0, 0.0]);
             assert!(end[0] <= 236.0 && poses[1].origin()[0] == d);
+        }
+    }
+
+    #[test]
+    fn the_first_of_two_pushes_slides_the_bases_and_the_second_turns_them() {
+        let spec = family_spec("two-pushes").unwrap();
+        let starts = crate::push_starts(&spec);
+        assert_eq!(starts.len(), 2);
+        assert!(starts[0] > 0 && starts[1] > starts[0] + 20 && starts[1] < spec.frames - 20);
+        for seed in 0..3 {
+            let truth = Scene::new(&spec, seed).unwrap().explore_truth().unwrap();
+            for o in &truth.objects {
+                // The base is the link without a parent joint.
+                let base = o
+                    .links
+                    .iter()
+                    .map(|&l| &truth.links[l])
+                    .find(|l| l.parent_joint.is_none())
+                    .unwrap();
+                let theta = |k: usize| base.poses[k].theta;
+                let moved = |k: usize| {
+                    let (a, b) = (base.poses[0], base.poses[k]);
+                    (b.x - a.x).hypot(b.y - a.y)
+                };
+                // Up to the second push: moved, never turned.
+                assert!(moved(starts[1]) > 20.0, "seed {seed}");
+                for k in 0..=starts[1] {
+                    assert!((theta(k) - theta(0)).abs() < 1e-9, "seed {seed} frame {k}");
+                }
+                // The second push turns it by at least the smallest base turn.
+                let min = spec.motion.base_rotation_rad[0] - 1e-9;
+                assert!(
+                    (theta(spec.frames - 1) - theta(0)).abs() >= min,
+                    "seed {seed}"
+                );
+            }
         }
     }
 

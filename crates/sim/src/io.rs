@@ -94,20 +94,22 @@ pub fn encode_png(image: &image::RgbImage, path_for_errors: &Path) -> Result<Vec
 /// Writes the frames as `frame_0000.png`, ... and the ground truth as `truth.json` into `dir`
 /// (created if needed).
 pub fn write_recording(recording: &Recording, dir: &Path) -> Result<(), SimError> {
+    write_frames(&recording.frames, dir)?;
+    write_truth(&recording.truth, &dir.join(TRUTH_FILE))
+}
+
+/// Writes frames as `frame_0000.png`, `frame_0001.png`, ... into `dir` (created if needed), each
+/// atomically.
+pub fn write_frames(frames: &[image::RgbImage], dir: &Path) -> Result<(), SimError> {
     fs::create_dir_all(dir).map_err(|source| SimError::CreateDir {
         path: dir.to_path_buf(),
         source,
     })?;
-    recording
-        .frames
-        .par_iter()
-        .enumerate()
-        .try_for_each(|(k, frame)| {
-            let path = dir.join(frame_file_name(k));
-            let bytes = encode_png(frame, &path)?;
-            write_atomic(&path, &bytes)
-        })?;
-    write_truth(&recording.truth, &dir.join(TRUTH_FILE))
+    frames.par_iter().enumerate().try_for_each(|(k, frame)| {
+        let path = dir.join(frame_file_name(k));
+        let bytes = encode_png(frame, &path)?;
+        write_atomic(&path, &bytes)
+    })
 }
 
 /// Writes ground truth as pretty JSON.

@@ -65,11 +65,12 @@ pub use geom::{
     scale_polygon, segment_distance, signed_distance, Point, Polygon, Pose2,
 };
 pub use io::{
-    encode_png, frame_file_name, read_truth, write_recording, write_truth, SimError, TRUTH_FILE,
+    encode_png, frame_file_name, read_truth, write_frames, write_recording, write_truth, SimError,
+    TRUTH_FILE,
 };
 pub use object::{JointKind, JointSpec, LinkSpec, Material, ObjectSpec, Part};
 pub use paper::{paper_object, pliers, scissors, shears, stapler, toy, PAPER_OBJECTS};
-pub use scene::{simulate, Recording, Scene};
+pub use scene::{push_starts, simulate, Recording, Scene};
 pub use spec::{
     Background, ManipulatorParams, MotionParams, Nuisances, PushParams, RenderParams, SceneSpec,
     DEFAULT_FRAMES, DEFAULT_HEIGHT, DEFAULT_WIDTH,

@@ -289,17 +289,40 @@ fn sample_window(rng: &mut Rng) -> [f64; 2] {
     [s, e]
 }
 
+/// The exploration's phases: the frame where the push phase starts (the approach before it) and
+/// the one where it ends (the withdrawal or rest after it).
+fn push_phase(spec: &SceneSpec) -> (usize, usize) {
+    let mp = &spec.motion;
+    let frames = spec.frames.max(1);
+    let approach_end = (frames as f64 * mp.approach_fraction).round() as usize;
+    let withdraw_len = (frames as f64 * mp.withdraw_fraction).round() as usize;
+    let push_end = frames.saturating_sub(1 + withdraw_len);
+    if push_end <= approach_end + 1 {
+        // Too few frames for all phases: push through the whole sequence.
+        return (0, frames - 1);
+    }
+    (approach_end, push_end)
+}
+
+/// The frame at which each push of the exploration begins ([`crate::MotionParams::pushes`]; the
+/// first one after the approach). Frames `push_starts[i]..push_starts[i + 1]` are push `i`, and
+/// cutting the frames there gives one recording per push, each starting where the previous one
+/// left the scene.
+pub fn push_starts(spec: &SceneSpec) -> Vec<usize> {
+    let (approach_end, push_end) = push_phase(spec);
+    let pushes = spec.motion.pushes.max(1);
+    (0..pushes)
+        .map(|i| {
+            approach_end
+                + ((push_end - approach_end) as f64 * i as f64 / pushes as f64).round() as usize
+        })
+        .collect()
+}
+
 fn plan_exploration(spec: &SceneSpec, seed: u64) -> ExplorationPlan {
     let mp = &spec.motion;
     let frames = spec.frames.max(1);
-    let mut approach_end = (frames as f64 * mp.approach_fraction).round() as usize;
-    let withdraw_len = (frames as f64 * mp.withdraw_fraction).round() as usize;
-    let mut push_end = frames.saturating_sub(1 + withdraw_len);
-    if push_end <= approach_end + 1 {
-        // Too few frames for all phases: push through the whole sequence.
-        approach_end = 0;
-        push_end = frames - 1;
-    }
+    let (approach_end, push_end) = push_phase(spec);
     let pushes = mp.pushes.max(1);
     // Frames of one push: the pushes share the push phase equally.
     let push_frames = ((push_end - approach_end).max(1) as f64 / pushes as f64).max(1.0);
@@ -370,6 +393,10 @@ fn plan_exploration(spec: &SceneSpec, seed: u64) -> ExplorationPlan {
             turn = (turn * f).max(mp.base_rotation_rad[0]);
         }
         turn *= rng.sign();
+        if mp.straight_first_push {
+            // (Drawn all the same, so that the rest of the plan keeps its random draws.)
+            turn = 0.0;
+        }
         let contact_link = (0..object.links.len())
             .max_by_key(|&l| (object.depth(l), l))
             .unwrap_or(0);

@@ -225,6 +225,10 @@ pub struct MotionParams {
     /// the side away from the object's centre (false). It then hides a band of the base while it
     /// comes in, pushes and leaves, and the band moves over the base as the object moves.
     pub reach_across: bool,
+    /// The bases slide without turning in the first push (later pushes turn them as usual). Each
+    /// object then moves against the table, and against any other object, as if on a prismatic
+    /// joint: a coincidence no single push can tell from a joint, which the next push refutes.
+    pub straight_first_push: bool,
 }
 
 impl Default for MotionParams {
@@ -245,6 +249,7 @@ impl Default for MotionParams {
             arm_angle_jitter_rad: 0.6,
             pushes: 1,
             reach_across: false,
+            straight_first_push: false,
         }
     }
 }

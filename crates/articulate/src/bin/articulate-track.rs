@@ -26,7 +26,8 @@ fn track_into<W: Write>(
     let mut progress = cli::TrackProgress::new(&args.verbosity, source.len());
     let mut on_frame = |s: &articulate_track::FrameStats| progress.frame(s);
     let mut stream = TrackStreamWriter::new(w, header).map_err(problem)?;
-    let open = cli::reopener(&args.frames, args.range, source);
+    let inputs = cli::Inputs(args.frames.clone());
+    let open = cli::reopener(&inputs, args.range, source);
     let (summary, focus) =
         articulate_track::track_frames_focused(open, params, &mut stream, Some(&mut on_frame))
             .map_err(|e| match e {
@@ -43,21 +44,21 @@ fn run(args: Args) -> Result<(), CliError> {
         ..TrackerParams::default()
     };
     // A stream on stdin can be read once only.
-    params.focus.enabled = !args.no_focus && args.frames != "-";
+    let inputs = cli::Inputs(args.frames.clone());
+    params.focus.enabled = !args.no_focus && !inputs.is_stdin();
     params
         .validate()
         .map_err(|e| CliError::Usage(e.to_string()))?;
-    let (source, w, h) = cli::open_frames(&args.frames)?;
-    params.region = args.detection.region(&args.frames, w, h)?;
+    let (source, w, h) = cli::open_frames(&inputs)?;
+    params.region = args.detection.region(&inputs.to_string(), w, h)?;
     let source = RangedFrames::new(source, args.range);
     if source.is_empty() {
         return Err(CliError::Input(format!(
-            "{}: --frames selects none of its frames",
-            args.frames
+            "{inputs}: --frames selects none of its frames"
         )));
     }
     tracing::info!(
-        source = %args.frames,
+        source = %inputs,
         width = w,
         height = h,
         frames = ?source.len(),
@@ -66,7 +67,7 @@ fn run(args: Args) -> Result<(), CliError> {
         mask = ?args.detection.mask,
         "tracking"
     );
-    let source_name = cli::frames_name(&args.frames, args.range);
+    let source_name = cli::frames_name(&inputs, args.range);
     let header = articulate_track::tracks_header(w, h, &source_name, &params);
     let out_name = args
         .output
