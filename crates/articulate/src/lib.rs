@@ -11,6 +11,8 @@ pub mod eval;
 pub mod hopkins;
 pub mod pipeline;
 pub mod render;
+#[cfg(feature = "rerun")]
+pub mod rrd;
 pub mod score;
 pub mod sturm;
 pub mod task;

@@ -199,7 +199,14 @@ enum Command {
         #[arg(long)]
         trails: bool,
         /// Output PNG.
-        #[arg(short, long, required_unless_present_any = ["sequence", "gif"])]
+        #[cfg_attr(
+            feature = "rerun",
+            arg(short, long, required_unless_present_any = ["sequence", "gif", "rrd"])
+        )]
+        #[cfg_attr(
+            not(feature = "rerun"),
+            arg(short, long, required_unless_present_any = ["sequence", "gif"])
+        )]
         output: Option<PathBuf>,
         /// Also draw every frame of the learned scene, with trails up to it, as
         /// DIR/frame_0000.png, frame_0001.png, ... (the whole interaction).
@@ -209,6 +216,11 @@ enum Command {
         /// second).
         #[arg(long, value_name = "PATH")]
         gif: Option<PathBuf>,
+        /// Also log the whole interaction (frames, features by body, joints) as a Rerun
+        /// recording, for `rerun PATH` (built with `--features rerun`).
+        #[cfg(feature = "rerun")]
+        #[arg(long, value_name = "PATH")]
+        rrd: Option<PathBuf>,
     },
     /// Print a shell completion script for `articulate` (or a stage binary, or all) on stdout.
     #[command(after_help = COMPLETIONS_EXAMPLES)]
@@ -251,16 +263,26 @@ fn render_interaction(
     frames: &cli::Inputs,
     range: Option<FrameRange>,
     js: &articulate_joints::JointSet,
-    sequence: Option<&Path>,
-    gif: Option<&Path>,
+    to: &Interaction,
 ) -> Result<(), CliError> {
-    draw_interaction(
-        &frames.to_string(),
-        cli::frames_rgb(frames, range)?,
-        js,
-        sequence,
-        gif,
-    )
+    draw_interaction(&frames.to_string(), cli::frames_rgb(frames, range)?, js, to)
+}
+
+/// Where [`draw_interaction`] writes the whole interaction.
+#[derive(Default)]
+struct Interaction<'a> {
+    /// One PNG per frame in this folder.
+    sequence: Option<&'a Path>,
+    /// An animated GIF.
+    gif: Option<&'a Path>,
+    /// A Rerun recording (`--features rerun`).
+    rrd: Option<&'a Path>,
+}
+
+impl Interaction<'_> {
+    fn any(&self) -> bool {
+        self.sequence.is_some() || self.gif.is_some() || self.rrd.is_some()
+    }
 }
 
 /// [`render_interaction`] on frames in hand (`source` names them in errors).
@@ -268,17 +290,31 @@ fn draw_interaction(
     source: &str,
     frames: impl Iterator<Item = Result<image::RgbImage, CliError>>,
     js: &articulate_joints::JointSet,
-    sequence: Option<&Path>,
-    gif: Option<&Path>,
+    to: &Interaction,
 ) -> Result<(), CliError> {
     let n = js.bodies.graph.frames as usize;
+    let (sequence, gif) = (to.sequence, to.gif);
     if let Some(dir) = sequence {
         mkdir(dir)?;
+    }
+    #[cfg(feature = "rerun")]
+    let rrd = to.rrd.map(articulate::rrd::RrdWriter::create).transpose()?;
+    #[cfg(not(feature = "rerun"))]
+    if let Some(p) = to.rrd {
+        return Err(CliError::Usage(format!(
+            "{}: this build has no Rerun support (build with --features rerun)",
+            p.display()
+        )));
     }
     let mut anim = gif.map(|_| render::GifWriter::new());
     let mut drawn = 0;
     for (k, img) in frames.take(n).enumerate() {
-        let img = render::draw(&img?, &render::overlay_from_joints(js, k, true));
+        let (img, overlay) = (img?, render::overlay_from_joints(js, k, true));
+        #[cfg(feature = "rerun")]
+        if let Some(w) = &rrd {
+            w.frame(k, &img, &overlay)?;
+        }
+        let img = render::draw(&img, &overlay);
         if let Some(dir) = sequence {
             write_png(&dir.join(format!("frame_{k:04}.png")), &img)?;
         }
@@ -296,6 +332,10 @@ fn draw_interaction(
         let bytes = a.finish();
         articulate_format::write_atomic(path, |w| w.write_all(&bytes))
             .map_err(|e| CliError::io(&path.display().to_string(), e))?;
+    }
+    #[cfg(feature = "rerun")]
+    if let Some(w) = rrd {
+        w.finish()?;
     }
     Ok(())
 }
@@ -498,8 +538,10 @@ fn demo(
         &frames_dir.display().to_string(),
         recording.frames.iter().cloned().map(Ok),
         &out.joints,
-        None,
-        Some(&out_dir.join("exploration.gif")),
+        &Interaction {
+            gif: Some(&out_dir.join("exploration.gif")),
+            ..Interaction::default()
+        },
     )?;
     // The task.
     let outcome = task::reach_angle(
@@ -874,7 +916,11 @@ fn run(args: Args) -> Result<(), CliError> {
             output,
             sequence,
             gif,
+            #[cfg(feature = "rerun")]
+            rrd,
         } => {
+            #[cfg(not(feature = "rerun"))]
+            let rrd: Option<PathBuf> = None;
             let frames = cli::Inputs(frames);
             let js: articulate_joints::JointSet =
                 cli::read_checked(&joints, "joints", articulate_joints::JointSet::validate)?;
@@ -901,8 +947,13 @@ fn run(args: Args) -> Result<(), CliError> {
                     &render::draw(&img, &render::overlay_from_joints(&js, k, trails)),
                 )?;
             }
-            if sequence.is_some() || gif.is_some() {
-                render_interaction(&frames, range, &js, sequence.as_deref(), gif.as_deref())?;
+            let to = Interaction {
+                sequence: sequence.as_deref(),
+                gif: gif.as_deref(),
+                rrd: rrd.as_deref(),
+            };
+            if to.any() {
+                render_interaction(&frames, range, &js, &to)?;
             }
             Ok(())
         }
