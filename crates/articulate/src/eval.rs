@@ -29,9 +29,10 @@ pub struct Trial {
     pub pipeline_s: f64,
     /// Closed-loop task outcome (with `--task`).
     pub task: Option<TaskOutcome>,
-    /// For a scene of several pushes, the score of its first recording alone: the frames up to
-    /// the second push ([`articulate_sim::push_starts`]), learned on their own.
-    pub first_recording: Option<TrialScore>,
+    /// For a scene of several pushes, the scores of the models learned from its first `k`
+    /// recordings alone, `k` = 1 .. pushes − 1 (the frames up to push `k + 1`,
+    /// [`articulate_sim::push_starts`]; `None` where the pipeline failed). Empty for one push.
+    pub earlier_pushes: Vec<Option<TrialScore>>,
 }
 
 /// Per body, its features' trajectories.
@@ -102,17 +103,17 @@ pub fn trial(
             None,
         )
     };
-    // The first recording of several: what one push alone lets the pipeline conclude.
-    let first_recording = match push_starts(&spec).get(1) {
-        Some(&cut) => match learn(&frames[..cut]) {
+    // The first recordings of several: what the first pushes alone let the pipeline conclude.
+    let mut earlier_pushes = Vec::new();
+    for &cut in push_starts(&spec).iter().skip(1) {
+        earlier_pushes.push(match learn(&frames[..cut]) {
             Ok(out) => {
                 let model = serde_json::to_value(&out.model).map_err(CliError::input)?;
                 Some(score_model(&model, &body_tracks(&out.joints), &truth))
             }
             Err(_) => None,
-        },
-        None => None,
-    };
+        });
+    }
     let t = Instant::now();
     let result = learn(&frames);
     let pipeline_s = t.elapsed().as_secs_f64();
@@ -127,7 +128,7 @@ pub fn trial(
                 complete_features: 0,
                 pipeline_s,
                 task: None,
-                first_recording,
+                earlier_pushes,
             })
         }
     };
@@ -156,7 +157,7 @@ pub fn trial(
         error: None,
         pipeline_s,
         task,
-        first_recording,
+        earlier_pushes,
     })
 }
 
@@ -205,76 +206,94 @@ fn objects_of(trials: &[Trial]) -> Vec<&str> {
     objects
 }
 
-/// The figures of one row of [`recordings_table`]: a scene of several pushes, learned from its
-/// first recording alone and from all of them.
+/// The figures of one row of [`recordings_table`]: the trials of a scene of several pushes,
+/// learned from its first `pushes` recordings (one per push, see [`articulate_sim::push_starts`]).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct RecordingsRow {
     /// Scene family.
     pub object: String,
-    /// Trials of it (with both results).
+    /// How many of its pushes (recordings) the model was learned from.
+    pub pushes: usize,
+    /// Of how many.
+    pub of: usize,
+    /// Trials with a result.
     pub trials: usize,
-    /// First recording alone: trials whose structure was right.
-    pub first_correct: usize,
-    /// First recording alone: reported joints that are wrong (coincidences among them).
-    pub first_wrong_joints: usize,
-    /// First recording alone: trials with at least one wrong joint.
-    pub first_trials_with_wrong_joints: usize,
-    /// All recordings: trials whose structure was right.
-    pub all_correct: usize,
-    /// All recordings: reported joints that are wrong.
-    pub all_wrong_joints: usize,
-    /// All recordings: trials with at least one wrong joint.
-    pub all_trials_with_wrong_joints: usize,
+    /// Trials whose structure was right.
+    pub structure_correct: usize,
+    /// Reported joints that are wrong (coincidences among them).
+    pub wrong_joints: usize,
+    /// Trials with at least one wrong joint.
+    pub trials_with_wrong_joints: usize,
+    /// Trials right from these pushes that were wrong from fewer: the pushes the right model
+    /// took (the trials right from the first push count there).
+    pub first_right_here: usize,
 }
 
-/// Several-recording results per scene (only the trials that have a first-recording score).
+/// Results of the scenes of several pushes, per scene and number of pushes learned from (the
+/// last row of a scene: all of them, the trials' own scores).
 pub fn recordings_rows(trials: &[Trial]) -> Vec<RecordingsRow> {
     let wrong = |s: &TrialScore| s.joints.iter().filter(|j| !j.correct).count();
-    objects_of(trials)
-        .into_iter()
-        .filter_map(|o| {
-            let pairs: Vec<(&TrialScore, &TrialScore)> = trials
-                .iter()
-                .filter(|t| t.object == o)
-                .filter_map(|t| Some((t.first_recording.as_ref()?, t.score.as_ref()?)))
-                .collect();
-            if pairs.is_empty() {
-                return None;
-            }
-            Some(RecordingsRow {
+    let mut rows = Vec::new();
+    for o in objects_of(trials) {
+        let ts: Vec<&Trial> = trials
+            .iter()
+            .filter(|t| t.object == o && !t.earlier_pushes.is_empty())
+            .collect();
+        let Some(of) = ts.iter().map(|t| t.earlier_pushes.len() + 1).max() else {
+            continue;
+        };
+        // Per trial, its score after 1, 2, ... pushes.
+        let by_push = |t: &Trial| -> Vec<Option<TrialScore>> {
+            let mut v = t.earlier_pushes.clone();
+            v.push(t.score.clone());
+            v
+        };
+        let all: Vec<Vec<Option<TrialScore>>> = ts.iter().map(|t| by_push(t)).collect();
+        for k in 0..of {
+            let at: Vec<&TrialScore> = all.iter().filter_map(|v| v.get(k)?.as_ref()).collect();
+            let right = |v: &Vec<Option<TrialScore>>, i: usize| {
+                v.get(i)
+                    .and_then(|s| s.as_ref())
+                    .is_some_and(|s| s.structure_correct)
+            };
+            rows.push(RecordingsRow {
                 object: o.to_string(),
-                trials: pairs.len(),
-                first_correct: pairs.iter().filter(|p| p.0.structure_correct).count(),
-                first_wrong_joints: pairs.iter().map(|p| wrong(p.0)).sum(),
-                first_trials_with_wrong_joints: pairs.iter().filter(|p| wrong(p.0) > 0).count(),
-                all_correct: pairs.iter().filter(|p| p.1.structure_correct).count(),
-                all_wrong_joints: pairs.iter().map(|p| wrong(p.1)).sum(),
-                all_trials_with_wrong_joints: pairs.iter().filter(|p| wrong(p.1) > 0).count(),
-            })
-        })
-        .collect()
+                pushes: k + 1,
+                of,
+                trials: at.len(),
+                structure_correct: at.iter().filter(|s| s.structure_correct).count(),
+                wrong_joints: at.iter().map(|s| wrong(s)).sum(),
+                trials_with_wrong_joints: at.iter().filter(|s| wrong(s) > 0).count(),
+                first_right_here: all
+                    .iter()
+                    .filter(|v| right(v, k) && (0..k).all(|i| !right(v, i)))
+                    .count(),
+            });
+        }
+    }
+    rows
 }
 
-/// Markdown table of [`recordings_rows`] (empty when no trial has several recordings).
+/// Markdown table of [`recordings_rows`] (empty when no trial has several pushes).
 pub fn recordings_table(trials: &[Trial]) -> String {
     let rows = recordings_rows(trials);
     if rows.is_empty() {
         return String::new();
     }
     let mut s = String::from(
-        "| scene | trials | first recording: structure correct | wrong joints (trials with any) | both recordings: structure correct | wrong joints (trials with any) |\n|---|---|---|---|---|---|\n",
+        "| scene | learned from | trials | structure correct | first right here | wrong joints (trials with any) |\n|---|---|---|---|---|---|\n",
     );
     for r in rows {
         s += &format!(
-            "| {} | {} | {} | {} ({}) | {} | {} ({}) |\n",
+            "| {} | {} of {} pushes | {} | {} | {} | {} ({}) |\n",
             r.object,
+            r.pushes,
+            r.of,
             r.trials,
-            r.first_correct,
-            r.first_wrong_joints,
-            r.first_trials_with_wrong_joints,
-            r.all_correct,
-            r.all_wrong_joints,
-            r.all_trials_with_wrong_joints
+            r.structure_correct,
+            r.first_right_here,
+            r.wrong_joints,
+            r.trials_with_wrong_joints
         );
     }
     s
@@ -550,8 +569,35 @@ mod tests {
             complete_features: 0,
             pipeline_s: 0.0,
             task: None,
-            first_recording: None,
+            earlier_pushes: Vec::new(),
         }
+    }
+
+    #[test]
+    fn recording_rows_count_per_number_of_pushes() {
+        // Three pushes: wrong, right, right; and right, wrong (a coincidence), right.
+        let score = |ok: bool| trial(&[(1.0, ok)], 0).score;
+        let mut a = trial(&[(1.0, true)], 0);
+        a.earlier_pushes = vec![score(false), score(true)];
+        let mut b = trial(&[(1.0, true)], 0);
+        b.earlier_pushes = vec![score(true), score(false)];
+        let rows = recordings_rows(&[a, b, trial(&[], 0)]);
+        let got: Vec<(usize, usize, usize, usize, usize)> = rows
+            .iter()
+            .map(|r| {
+                assert_eq!((r.of, r.trials), (3, 2));
+                (
+                    r.pushes,
+                    r.structure_correct,
+                    r.first_right_here,
+                    r.wrong_joints,
+                    r.trials_with_wrong_joints,
+                )
+            })
+            .collect();
+        assert_eq!(got, vec![(1, 1, 1, 1, 1), (2, 1, 1, 1, 1), (3, 2, 0, 0, 0)]);
+        // One push only: no table.
+        assert!(recordings_table(&[trial(&[(1.0, true)], 0)]).is_empty());
     }
 
     #[test]

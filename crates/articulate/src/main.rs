@@ -844,7 +844,7 @@ fn run(args: Args) -> Result<(), CliError> {
             let recordings = eval::recordings_table(&trials);
             if !recordings.is_empty() {
                 text += &format!(
-                    "\nThe first recording alone against all of them (scenes of several pushes):\n\n{recordings}"
+                    "\nScenes of several pushes, learned from the first pushes alone and from all:\n\n{recordings}"
                 );
             }
             if task {

@@ -154,13 +154,25 @@ fn two_pushes() {
     for seed in [0, 1] {
         let t = eval::trial("two-pushes", seed, &PipelineParams::default(), None).unwrap();
         is_correct("two-pushes", seed, t.score.as_ref().expect("scored"));
-        let first = t.first_recording.expect("first recording scored");
+        let first = t.earlier_pushes[0].clone().expect("first recording scored");
         assert!(
             first.joints.iter().any(|j| !j.correct),
             "seed {seed}: the first push alone should show a coincidental joint: {:?}",
             first.problems
         );
     }
+}
+
+#[test]
+fn toy_three_pushes() {
+    // Right in 16 of 30 from the first push, 19 from two, 16 from all three (seeds whose links
+    // lose their features over the longer sequence, and slides missed). Seed 3 is wrong from
+    // the first push alone (a body mixing links) and right from all three.
+    let t = eval::trial("toy-three-pushes", 3, &PipelineParams::default(), None).unwrap();
+    is_correct("toy-three-pushes", 3, t.score.as_ref().expect("scored"));
+    assert_eq!(t.earlier_pushes.len(), 2);
+    let first = t.earlier_pushes[0].clone().expect("first push scored");
+    assert!(!first.structure_correct);
 }
 
 #[test]

@@ -20,6 +20,9 @@
 //!   push each object moves against the table as if on a prismatic joint, and only the second
 //!   push, which turns them, shows there is none. Cut at the second push
 //!   ([`crate::push_starts`]), the frames are two recordings of one scene.
+//! * `toy-three-pushes`: the paper's wooden toy scene pushed **three times** in a fixed
+//!   sequence (each push moving the base and every joint again), 120 frames: how many pushes the
+//!   right model takes when the recordings are combined.
 //! * `scissors-moving-camera`: the scissors filmed by a **slowly moving camera**
 //!   ([`crate::Nuisances::camera_motion`], default magnitudes).
 //! * `toy-on-poster`: the wooden toy on the **white poster board** instead of the wood table.
@@ -29,7 +32,8 @@
 //!   ([`crate::MotionParams::reach_across`]), its arm hiding a band of the base while it comes
 //!   in, pushes and leaves.
 //!
-//! Every family but `two-pushes` keeps the default exploration (one push, 60 frames); every
+//! Every family but `two-pushes` and `toy-three-pushes` keeps the default exploration (one
+//! push, 60 frames); every
 //! family keeps every other default nuisance; the paper's objects and scenes are unchanged.
 
 use std::f64::consts::PI;
@@ -40,12 +44,13 @@ use crate::paper::{paper_object, part, revolute, stadium, SCREW, STEEL};
 use crate::spec::{Background, SceneSpec};
 
 /// Names accepted by [`family_spec`].
-pub const FAMILIES: [&str; 9] = [
+pub const FAMILIES: [&str; 10] = [
     "folding-rule",
     "pocket-knife",
     "caliper",
     "scissors-and-pliers",
     "two-pushes",
+    "toy-three-pushes",
     "scissors-moving-camera",
     "toy-on-poster",
     "pliers-harsh-light",
@@ -60,6 +65,7 @@ pub fn family_description(name: &str) -> Option<&'static str> {
         "caliper" => "prismatic only: a vernier caliper's sliding jaw",
         "scissors-and-pliers" => "two articulated objects, two manipulators",
         "two-pushes" => "scissors and pliers pushed twice, first without turning (two recordings)",
+        "toy-three-pushes" => "the wooden toy pushed three times (a fixed push sequence)",
         "scissors-moving-camera" => "scissors, slowly moving camera",
         "toy-on-poster" => "the wooden toy on the white poster board",
         "pliers-harsh-light" => "pliers, stronger shadows and highlights",
@@ -87,6 +93,13 @@ pub fn family_spec(name: &str) -> Option<SceneSpec> {
             spec.motion.straight_first_push = true;
             // Two pushes: 1.5 times the frames of one, so that each push keeps enough of them.
             spec.frames = 90;
+            spec
+        }
+        "toy-three-pushes" => {
+            let mut spec = SceneSpec::paper("toy")?;
+            spec.motion.pushes = 3;
+            // Twice the frames of one push, so that each of the three keeps enough of them.
+            spec.frames = 120;
             spec
         }
         "scissors-moving-camera" => {
@@ -385,10 +398,10 @@ mod tests {
                 crate::paper_object(name).is_none(),
                 "{name} shadows a paper object"
             );
-            let frames = if name == "two-pushes" {
-                DEFAULT_FRAMES * 3 / 2
-            } else {
-                DEFAULT_FRAMES
+            let frames = match name {
+                "two-pushes" => DEFAULT_FRAMES * 3 / 2,
+                "toy-three-pushes" => DEFAULT_FRAMES * 2,
+                _ => DEFAULT_FRAMES,
             };
             assert_eq!(spec.frames, frames, "{name}");
         }
@@ -400,6 +413,7 @@ mod tests {
         assert_eq!(family_shapes("scissors-and-pliers"), vec![(2, 1), (2, 1)]);
         assert_eq!(family_shapes("two-pushes"), vec![(2, 1), (2, 1)]);
         assert_eq!(family_shapes("toy-on-poster"), vec![(4, 3)]);
+        assert_eq!(family_shapes("toy-three-pushes"), vec![(4, 3)]);
         for v in [
             "scissors-moving-camera",
             "pliers-harsh-light",
