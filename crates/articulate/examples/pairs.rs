@@ -1,5 +1,8 @@
 //! Developer aid: every pair's evidence from a joints file, as JSON on stdout.
 //! `cargo run --release -p articulate --example pairs -- JOINTS_FILE [A B]`
+//! With `ROT=1`: instead, each body's rotation from frame 0 (degrees, every 5th frame), as text;
+//! `ROT=members` adds each member's id, frame-0 and last positions, and its worst and RMS
+//! distance from the body's fitted motion (px).
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -8,7 +11,11 @@ fn main() {
     let set: articulate_joints::JointSet =
         articulate_format::decode(&mut std::io::BufReader::new(file), path).expect("decode");
     let want: Option<[u32; 2]> = match (args.get(2), args.get(3)) {
-        (Some(a), Some(b)) => Some([a.parse().expect("A"), b.parse().expect("B")]),
+        (Some(a), Some(b)) => {
+            let mut w: [u32; 2] = [a.parse().expect("A"), b.parse().expect("B")];
+            w.sort();
+            Some(w)
+        }
         _ => None,
     };
     if std::env::var("ROT").is_ok() {
@@ -57,7 +64,7 @@ fn main() {
     for p in &set.pairs {
         let mut ids = p.bodies;
         ids.sort();
-        if want.is_none_or(|w| w == ids) {
+        if want.map_or(true, |w| w == ids) {
             println!("{}", serde_json::to_string_pretty(p).expect("json"));
         }
     }

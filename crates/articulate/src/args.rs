@@ -72,8 +72,9 @@ pub struct TrackArgs {
     /// first pass saw motion (the focus pass reads the frames twice, so stdin never has it).
     #[arg(long)]
     pub no_focus: bool,
-    /// Track only frames A to B-1 of the source (`A..B`, or `A..` to the end; 0-based). Frame 0
-    /// of the tracks is frame A of the source.
+    /// Track only frames A to B-1 of the source (`A..B`, or `A..` to the end; 0-based; of
+    /// several recordings, their frames one after the other). Frame 0 of the tracks is frame A of
+    /// the source.
     #[arg(long = "frames", value_name = "A..B", value_parser = cli::parse_range)]
     pub range: Option<FrameRange>,
     #[command(flatten)]

@@ -224,8 +224,8 @@ pub struct RecordingsRow {
     pub wrong_joints: usize,
     /// Trials with at least one wrong joint.
     pub trials_with_wrong_joints: usize,
-    /// Trials right from these pushes that were wrong from fewer: the pushes the right model
-    /// took (the trials right from the first push count there).
+    /// Trials right from these pushes that were not right (wrong, or the pipeline failed) from
+    /// fewer: the pushes the right model took (the trials right from the first push count there).
     pub first_right_here: usize,
 }
 

@@ -69,7 +69,8 @@ enum Command {
         #[arg(required = true, num_args = 1..)]
         frames: Vec<String>,
         /// Use only frames A to B-1 of the source (`A..B`, or `A..` to the end; 0-based), as
-        /// `articulate-track --frames`. Frame 0 of the model is frame A of the source.
+        /// `articulate-track --frames`. Frame 0 of the model is frame A of the source (of several
+        /// recordings: of their frames one after the other).
         #[arg(long = "frames", value_name = "A..B", value_parser = cli::parse_range)]
         range: Option<FrameRange>,
         #[command(flatten)]
@@ -339,6 +340,9 @@ fn draw_interaction(
     }
     Ok(())
 }
+
+/// Fewest frames of a recording `articulate sim --split-pushes` writes: one frame shows no motion.
+const MIN_FRAMES_PER_RECORDING: usize = 2;
 
 fn mkdir(p: &Path) -> Result<(), CliError> {
     std::fs::create_dir_all(p).map_err(|e| CliError::io(&p.display().to_string(), e))
@@ -742,8 +746,24 @@ fn run(args: Args) -> Result<(), CliError> {
             }
             // Push i is frames starts[i]..starts[i + 1]; the first recording has the approach too.
             let mut cuts = articulate_sim::push_starts(&spec);
+            if cuts.len() < 2 {
+                return Err(CliError::Usage(format!(
+                    "--split-pushes: {object} is pushed once; nothing to split"
+                )));
+            }
             cuts[0] = 0;
             cuts.push(rec.frames.len());
+            if cuts
+                .windows(2)
+                .any(|w| w[1] < w[0] + MIN_FRAMES_PER_RECORDING)
+            {
+                return Err(CliError::Usage(format!(
+                    "--split-pushes: {} frames are too few for {} recordings of at least \
+                     {MIN_FRAMES_PER_RECORDING} frames each",
+                    rec.frames.len(),
+                    cuts.len() - 1
+                )));
+            }
             let mut folders = Vec::new();
             for (i, w) in cuts.windows(2).enumerate() {
                 let dir = out.join(format!("push_{}", i + 1));

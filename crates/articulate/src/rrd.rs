@@ -4,8 +4,9 @@
 //! points and the prismatic axes as lines, all in the image's pixel coordinates, for the Rerun
 //! viewer (`rerun scene.rrd`).
 //!
-//! The file is written to a hidden partial file beside the path and renamed when complete, like
-//! every other output.
+//! The recording is kept in memory (JPEG frames: some 60 kB each) and written when complete,
+//! atomically like every other output (`articulate_format::write_atomic`), so a failed render
+//! leaves nothing behind.
 
 use std::path::{Path, PathBuf};
 
@@ -18,13 +19,19 @@ use crate::render::{Overlay, BODY_COLOURS, JOINT_COLOUR};
 const FEATURE_RADIUS_PX: f32 = 2.5;
 /// Quality of the frames' JPEG encoding in the recording.
 const JPEG_QUALITY: u8 = 90;
+/// Radius of a noise or lost feature's point (pixels; as drawn).
+const NOISE_RADIUS_PX: f32 = 1.5;
+/// Opacity of a noise or lost feature's point, of 255 (as drawn: 0.35).
+const NOISE_ALPHA: u8 = 90;
+/// Half width of a prismatic axis line (pixels; as drawn, 3 px wide).
+const AXIS_RADIUS_PX: f32 = 1.5;
 /// Radius of a revolute joint's point (pixels).
 const JOINT_RADIUS_PX: f32 = 7.0;
 
 /// An `.rrd` file being written.
 pub struct RrdWriter {
     rec: rerun::RecordingStream,
-    partial: PathBuf,
+    storage: rerun::sink::MemorySinkStorage,
     path: PathBuf,
 }
 
@@ -37,18 +44,17 @@ fn colour(c: [u8; 3]) -> rerun::Color {
 }
 
 impl RrdWriter {
-    /// Start a recording at `path` (written to a hidden partial file until [`RrdWriter::finish`]).
+    /// Start a recording for `path` (written by [`RrdWriter::finish`]).
     pub fn create(path: &Path) -> Result<RrdWriter, CliError> {
-        let name = path
-            .file_name()
-            .map_or_else(|| "scene.rrd".into(), |n| n.to_string_lossy().into_owned());
-        let partial = path.with_file_name(format!(".{name}.partial-{}", std::process::id()));
-        let rec = rerun::RecordingStreamBuilder::new("articulate")
-            .save(&partial)
-            .map_err(|e| CliError::Input(format!("{}: cannot write: {e}", path.display())))?;
+        // Enabled whatever `RERUN` says in the environment (`RERUN=off` would give a stream that
+        // logs nothing): the user asked for the file.
+        let (rec, storage) = rerun::RecordingStreamBuilder::new("articulate")
+            .enabled(true)
+            .memory()
+            .map_err(|e| CliError::Input(format!("{}: cannot record: {e}", path.display())))?;
         Ok(RrdWriter {
             rec,
-            partial,
+            storage,
             path: path.to_path_buf(),
         })
     }
@@ -77,8 +83,13 @@ impl RrdWriter {
                 .map_err(|e| self.problem(e))?;
         }
         let noise = rerun::Points2D::new(points(&overlay.faded))
-            .with_colors([rerun::Color::from_unmultiplied_rgba(255, 255, 255, 90)])
-            .with_radii([1.5]);
+            .with_colors([rerun::Color::from_unmultiplied_rgba(
+                255,
+                255,
+                255,
+                NOISE_ALPHA,
+            )])
+            .with_radii([NOISE_RADIUS_PX]);
         rec.log("frame/noise", &noise)
             .map_err(|e| self.problem(e))?;
         let revolute = rerun::Points2D::new(points(&overlay.revolute))
@@ -99,19 +110,16 @@ impl RrdWriter {
             .collect();
         let prismatic = rerun::LineStrips2D::new(axes)
             .with_colors([colour(JOINT_COLOUR)])
-            .with_radii([1.5]);
+            .with_radii([AXIS_RADIUS_PX]);
         rec.log("frame/joints/prismatic", &prismatic)
             .map_err(|e| self.problem(e))?;
         Ok(())
     }
 
-    /// Flush the recording and move it to its path.
+    /// Encode the recording and write it to its path, atomically.
     pub fn finish(self) -> Result<(), CliError> {
-        self.rec.flush_blocking().map_err(|e| self.problem(e))?;
-        let RrdWriter { rec, partial, path } = self;
-        // Dropping the stream closes the file sink.
-        drop(rec);
-        std::fs::rename(&partial, &path)
-            .map_err(|e| CliError::Input(format!("{}: cannot write: {e}", path.display())))
+        let bytes = self.storage.drain_as_bytes().map_err(|e| self.problem(e))?;
+        articulate_format::write_atomic(&self.path, |w| w.write_all(&bytes))
+            .map_err(|e| CliError::io(&self.path.display().to_string(), e))
     }
 }

@@ -31,7 +31,7 @@ fn a_learned_scene_is_written_as_a_rerun_recording() {
     // Rerun's file magic, and the 60 JPEG frames (some tens of kB each) in it.
     assert_eq!(&bytes[..4], b"RRF2");
     assert!(bytes.len() > 60 * 10_000, "{} bytes", bytes.len());
-    // Written through a partial file, renamed at the end: nothing else is left.
+    // Written atomically at the end: nothing else is left.
     let names: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
@@ -56,5 +56,9 @@ fn a_learned_scene_is_written_as_a_rerun_recording() {
         None,
     );
     assert_eq!(o.status.code(), Some(1));
-    assert!(!dir.join("short.rrd").exists());
+    let names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(names.iter().all(|n| !n.contains("short.rrd")), "{names:?}");
 }

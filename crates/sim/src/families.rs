@@ -33,8 +33,8 @@
 //!   in, pushes and leaves.
 //!
 //! Every family but `two-pushes` and `toy-three-pushes` keeps the default exploration (one
-//! push, 60 frames); every
-//! family keeps every other default nuisance; the paper's objects and scenes are unchanged.
+//! push, 60 frames); every family keeps every other default nuisance; the paper's objects and
+//! scenes are unchanged.
 
 use std::f64::consts::PI;
 
@@ -92,14 +92,14 @@ pub fn family_spec(name: &str) -> Option<SceneSpec> {
             spec.motion.pushes = 2;
             spec.motion.straight_first_push = true;
             // Two pushes: 1.5 times the frames of one, so that each push keeps enough of them.
-            spec.frames = 90;
+            spec.frames = crate::DEFAULT_FRAMES * 3 / 2;
             spec
         }
         "toy-three-pushes" => {
             let mut spec = SceneSpec::paper("toy")?;
             spec.motion.pushes = 3;
             // Twice the frames of one push, so that each of the three keeps enough of them.
-            spec.frames = 120;
+            spec.frames = crate::DEFAULT_FRAMES * 2;
             spec
         }
         "scissors-moving-camera" => {
@@ -562,7 +562,7 @@ mod tests {
                 };
                 // Up to the second push: moved, never turned.
                 assert!(moved(starts[1]) > 20.0, "seed {seed}");
-                for k in 0..=starts[1] {
+                for k in 0..starts[1] {
                     assert!((theta(k) - theta(0)).abs() < 1e-9, "seed {seed} frame {k}");
                 }
                 // The second push turns it by at least the smallest base turn.

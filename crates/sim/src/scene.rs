@@ -305,16 +305,16 @@ fn push_phase(spec: &SceneSpec) -> (usize, usize) {
 }
 
 /// The frame at which each push of the exploration begins ([`crate::MotionParams::pushes`]; the
-/// first one after the approach). Frames `push_starts[i]..push_starts[i + 1]` are push `i`, and
-/// cutting the frames there gives one recording per push, each starting where the previous one
-/// left the scene.
+/// first one after the approach): the first frame at or past the push's share of the push phase.
+/// Frames `push_starts[i]..push_starts[i + 1]` are push `i`, and cutting the frames there gives
+/// one recording per push, each starting where the previous one left the scene.
 pub fn push_starts(spec: &SceneSpec) -> Vec<usize> {
     let (approach_end, push_end) = push_phase(spec);
     let pushes = spec.motion.pushes.max(1);
     (0..pushes)
         .map(|i| {
-            approach_end
-                + ((push_end - approach_end) as f64 * i as f64 / pushes as f64).round() as usize
+            // Exact integer ceiling of (push_end - approach_end) * i / pushes.
+            approach_end + ((push_end - approach_end) * i).div_ceil(pushes)
         })
         .collect()
 }

@@ -27,6 +27,7 @@ fn track_into<W: Write>(
     let mut on_frame = |s: &articulate_track::FrameStats| progress.frame(s);
     let mut stream = TrackStreamWriter::new(w, header).map_err(problem)?;
     let inputs = cli::Inputs(args.frames.clone());
+    // (The same inputs `run` opened `source` from, for the focus pass to read again.)
     let open = cli::reopener(&inputs, args.range, source);
     let (summary, focus) =
         articulate_track::track_frames_focused(open, params, &mut stream, Some(&mut on_frame))
