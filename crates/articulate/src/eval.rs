@@ -242,20 +242,23 @@ pub fn recordings_rows(trials: &[Trial]) -> Vec<RecordingsRow> {
         let Some(of) = ts.iter().map(|t| t.earlier_pushes.len() + 1).max() else {
             continue;
         };
-        // Per trial, its score after 1, 2, ... pushes.
-        let by_push = |t: &Trial| -> Vec<Option<TrialScore>> {
-            let mut v = t.earlier_pushes.clone();
-            v.push(t.score.clone());
-            v
-        };
-        let all: Vec<Vec<Option<TrialScore>>> = ts.iter().map(|t| by_push(t)).collect();
+        // Per trial, its score after 1, 2, ... pushes, and the first count it was right at.
+        let all: Vec<Vec<Option<&TrialScore>>> = ts
+            .iter()
+            .map(|t| {
+                let earlier = t.earlier_pushes.iter().map(Option::as_ref);
+                earlier.chain(std::iter::once(t.score.as_ref())).collect()
+            })
+            .collect();
+        let first_right: Vec<Option<usize>> = all
+            .iter()
+            .map(|v| {
+                v.iter()
+                    .position(|s| s.is_some_and(|s| s.structure_correct))
+            })
+            .collect();
         for k in 0..of {
-            let at: Vec<&TrialScore> = all.iter().filter_map(|v| v.get(k)?.as_ref()).collect();
-            let right = |v: &Vec<Option<TrialScore>>, i: usize| {
-                v.get(i)
-                    .and_then(|s| s.as_ref())
-                    .is_some_and(|s| s.structure_correct)
-            };
+            let at: Vec<&TrialScore> = all.iter().filter_map(|v| *v.get(k)?).collect();
             rows.push(RecordingsRow {
                 object: o.to_string(),
                 pushes: k + 1,
@@ -264,10 +267,7 @@ pub fn recordings_rows(trials: &[Trial]) -> Vec<RecordingsRow> {
                 structure_correct: at.iter().filter(|s| s.structure_correct).count(),
                 wrong_joints: at.iter().map(|s| wrong(s)).sum(),
                 trials_with_wrong_joints: at.iter().filter(|s| wrong(s) > 0).count(),
-                first_right_here: all
-                    .iter()
-                    .filter(|v| right(v, k) && (0..k).all(|i| !right(v, i)))
-                    .count(),
+                first_right_here: first_right.iter().filter(|&&f| f == Some(k)).count(),
             });
         }
     }

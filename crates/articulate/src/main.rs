@@ -298,15 +298,9 @@ fn draw_interaction(
     if let Some(dir) = sequence {
         mkdir(dir)?;
     }
+    // (Without the feature there is no `--rrd`, and `to.rrd` is always `None`.)
     #[cfg(feature = "rerun")]
     let rrd = to.rrd.map(articulate::rrd::RrdWriter::create).transpose()?;
-    #[cfg(not(feature = "rerun"))]
-    if let Some(p) = to.rrd {
-        return Err(CliError::Usage(format!(
-            "{}: this build has no Rerun support (build with --features rerun)",
-            p.display()
-        )));
-    }
     let mut anim = gif.map(|_| render::GifWriter::new());
     let mut drawn = 0;
     for (k, img) in frames.take(n).enumerate() {

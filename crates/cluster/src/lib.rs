@@ -252,12 +252,15 @@ pub fn cluster_graph(graph: DistanceGraph, params: &HcsParams) -> Result<BodySet
             .into_iter()
             .map(|cl| cl.into_iter().map(|k| noise[k as usize]).collect())
             .collect();
+        let rule = rigid::RecoverRule {
+            tolerance_px: graph.tolerance.tolerance_px,
+            min_size: params.min_body_features as usize,
+            apart: f64::from(articulate_graph::STATIC_MOVING_MULTIPLE),
+        };
         rigid::recover_bodies(
             &graph.features,
             &graph.edges,
-            graph.tolerance.tolerance_px,
-            params.min_body_features as usize,
-            f64::from(articulate_graph::STATIC_MOVING_MULTIPLE),
+            &rule,
             found,
             &mut c.clusters,
             &mut c.noise,

@@ -117,24 +117,32 @@ pub(crate) fn rigid_cleanup(
     noise.sort_unstable();
 }
 
+/// What [`recover_bodies`] asks of a cluster of the noise before it becomes a body.
+pub(crate) struct RecoverRule {
+    /// Its members are carried within this distance by their fitted motion (px).
+    pub tolerance_px: f32,
+    /// At least this many members are left once the strays are removed.
+    pub min_size: usize,
+    /// The median of its members' strays from every body's motion exceeds this many tolerances.
+    pub apart: f64,
+}
+
 /// Bodies HCS peeled apart (see [`crate::HcsParams::recover_peeled`]): clusters of the noise's
-/// own subgraph (`noise_clusters`) that stay rigid (members carried within `tolerance_px` by
-/// their fitted motion, strays removed as in [`rigid_cleanup`]), have fewer edges to every body
-/// than half their internal ones, and that no body carries (the median of their members' strays
-/// from every body's motion exceeds `apart` tolerances). They become bodies; the rest stays noise.
-#[allow(clippy::too_many_arguments)]
+/// own subgraph (`noise_clusters`) that stay rigid (members carried within the rule's tolerance
+/// by their fitted motion, strays removed as in [`rigid_cleanup`]), have fewer edges to every
+/// body than half their internal ones, and that no body carries (the median of their members'
+/// strays from every body's motion exceeds the rule's `apart` tolerances). They become bodies; the
+/// rest stays noise.
 pub(crate) fn recover_bodies(
     features: &[FeatureTrack],
     edges: &[[u32; 2]],
-    tolerance_px: f32,
-    min_size: usize,
-    apart: f64,
+    rule: &RecoverRule,
     noise_clusters: Vec<Vec<u32>>,
     clusters: &mut Vec<Vec<u32>>,
     noise: &mut Vec<u32>,
 ) {
-    let tol = tolerance_px as f64;
-    let min_size = min_size.max(2);
+    let (tol, apart) = (rule.tolerance_px as f64, rule.apart);
+    let min_size = rule.min_size.max(2);
     let bodies: Vec<RigidMotion> = clusters
         .iter()
         .map(|c| RigidMotion::fit(features, c))
@@ -271,6 +279,12 @@ mod tests {
         assert_eq!(noise, vec![0, 1, 2, 6]);
     }
 
+    const RULE: RecoverRule = RecoverRule {
+        tolerance_px: 1.0,
+        min_size: 4,
+        apart: 3.0,
+    };
+
     #[test]
     fn a_peeled_link_is_recovered_but_fragments_and_attached_groups_stay_noise() {
         let (features, _) = two_links(4.0);
@@ -293,9 +307,7 @@ mod tests {
         recover_bodies(
             &features,
             &edges,
-            1.0,
-            4,
-            3.0,
+            &RULE,
             vec![b.clone()],
             &mut clusters,
             &mut noise,
@@ -309,9 +321,7 @@ mod tests {
         recover_bodies(
             &features,
             &edges,
-            1.0,
-            4,
-            3.0,
+            &RULE,
             vec![fragment],
             &mut clusters,
             &mut noise,
@@ -330,9 +340,7 @@ mod tests {
         recover_bodies(
             &features,
             &attached,
-            1.0,
-            4,
-            3.0,
+            &RULE,
             vec![b.clone()],
             &mut clusters,
             &mut noise,
