@@ -33,6 +33,10 @@ pub struct Trial {
     /// recordings alone, `k` = 1 .. pushes − 1 (the frames up to push `k + 1`,
     /// [`articulate_sim::push_starts`]; `None` where the pipeline failed). Empty for one push.
     pub earlier_pushes: Vec<Option<TrialScore>>,
+    /// For an exploration trial (`--explore`), the pushes chosen after the scene's own, in order
+    /// (`None`: none could be planned). Empty otherwise.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub explored: Vec<Option<articulate_plan::explore::ExplorePush>>,
 }
 
 /// Per body, its features' trajectories.
@@ -129,6 +133,7 @@ pub fn trial(
                 pipeline_s,
                 task: None,
                 earlier_pushes,
+                explored: Vec::new(),
             })
         }
     };
@@ -158,6 +163,7 @@ pub fn trial(
         pipeline_s,
         task,
         earlier_pushes,
+        explored: Vec::new(),
     })
 }
 
@@ -569,6 +575,7 @@ mod tests {
             complete_features: 0,
             pipeline_s: 0.0,
             task: None,
+            explored: Vec::new(),
             earlier_pushes: Vec::new(),
         }
     }

@@ -8,6 +8,7 @@
 pub mod args;
 pub mod cli;
 pub mod eval;
+pub mod explore;
 pub mod hopkins;
 pub mod pipeline;
 pub mod render;

@@ -153,6 +153,14 @@ enum Command {
         /// Target angle for `--task`, degrees.
         #[arg(long, default_value_t = 90.0)]
         angle: f64,
+        /// Explore: after the scene's exploratory push, choose further pushes (`adaptive`: where
+        /// the model lacks evidence; `fixed`: the object's bodies in turn) and learn again after
+        /// each; the table shows how many pushes the right model took.
+        #[arg(long, value_name = "POLICY", conflicts_with = "task")]
+        explore: Option<articulate::explore::Policy>,
+        /// Pushes in all with `--explore`, the scene's own included.
+        #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=20))]
+        pushes: u32,
         /// Write every trial as JSON here.
         #[arg(long, value_name = "PATH")]
         trials: Option<PathBuf>,
@@ -784,6 +792,8 @@ fn run(args: Args) -> Result<(), CliError> {
             first_seed,
             task,
             angle,
+            explore,
+            pushes,
             trials: trials_file,
             json,
         } => {
@@ -824,13 +834,26 @@ fn run(args: Args) -> Result<(), CliError> {
                 }
             };
             let target = task.then_some(angle.to_radians());
-            let trials = eval::run_trials(
-                &objects,
-                first_seed..first_seed + seeds,
-                &PipelineParams::default(),
-                target,
-                &progress,
-            );
+            let trials = match explore {
+                Some(policy) => articulate::explore::run_explore_trials(
+                    &objects,
+                    first_seed..first_seed + seeds,
+                    &PipelineParams::default(),
+                    &articulate::explore::ExploreSettings {
+                        policy,
+                        pushes,
+                        ..Default::default()
+                    },
+                    &progress,
+                ),
+                None => eval::run_trials(
+                    &objects,
+                    first_seed..first_seed + seeds,
+                    &PipelineParams::default(),
+                    target,
+                    &progress,
+                ),
+            };
             bar.finish_and_clear();
             let trials = trials?;
             if let Some(p) = &trials_file {

@@ -26,6 +26,8 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod explore;
+
 /// Errors of the planner.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum PlanError {
@@ -38,6 +40,9 @@ pub enum PlanError {
     /// Input contains NaN or infinity.
     #[error("non-finite input: {0}")]
     NonFinite(&'static str),
+    /// Input that contradicts itself.
+    #[error("invalid input: {0}")]
+    Invalid(&'static str),
     /// The link's features are all at the pivot: no lever arm.
     #[error("the link's features lie at the pivot; no lever arm to push with")]
     NoLeverArm,
@@ -300,7 +305,12 @@ pub fn plan_revolute(
 
 /// Whether `p` lies under the manipulator's arm for a push at `contact` along `direction`: within
 /// the arm's half-width of the segment from the contact back along the push.
-fn under_arm(p: [f64; 2], contact: [f64; 2], direction: [f64; 2], params: &PlanParams) -> bool {
+pub(crate) fn under_arm(
+    p: [f64; 2],
+    contact: [f64; 2],
+    direction: [f64; 2],
+    params: &PlanParams,
+) -> bool {
     let (dx, dy) = (p[0] - contact[0], p[1] - contact[1]);
     let along = -(dx * direction[0] + dy * direction[1]);
     let across = (dx * direction[1] - dy * direction[0]).abs();
