@@ -95,9 +95,12 @@ pub struct HcsParams {
     /// near the hinge, features that drift along it) can be cut off vertex by vertex, since each
     /// of its vertices has fewer edges than the cut around the whole group. Its features end as
     /// noise, where they are still highly connected among themselves. The noise's own subgraph is
-    /// clustered, and a cluster becomes a body if it is rigid (the cleanup's test), has fewer
-    /// edges to every body than half its internal ones, and no body carries it: the median of its
-    /// features' distances from where a body's motion would put them exceeds
+    /// clustered, and a cluster becomes a body if it is rigid at the tracks' own precision (the
+    /// cleanup's test with the typical range of a rigid pair,
+    /// [`articulate_graph::Tolerance::rigid_pair_range_px`], instead of the tolerance), its
+    /// members have edges, on average, to at most half of every body (HCS's membership rule), and
+    /// no body carries it: the median of its features' distances from where a body's motion would
+    /// put them exceeds
     /// [`articulate_graph::STATIC_MOVING_MULTIPLE`] graph tolerances. Unlike
     /// [`HcsParams::recluster_noise`], a fragment of an existing body (carried by it) or a group
     /// of hinge features (attached to a body) stays noise.

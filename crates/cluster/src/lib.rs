@@ -254,6 +254,7 @@ pub fn cluster_graph(graph: DistanceGraph, params: &HcsParams) -> Result<BodySet
             .collect();
         let rule = rigid::RecoverRule {
             tolerance_px: graph.tolerance.tolerance_px,
+            rigid_px: graph.tolerance.rigid_pair_range_px(graph.frames),
             min_size: params.min_body_features as usize,
             apart: f64::from(articulate_graph::STATIC_MOVING_MULTIPLE),
         };

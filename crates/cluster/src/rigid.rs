@@ -119,8 +119,15 @@ pub(crate) fn rigid_cleanup(
 
 /// What [`recover_bodies`] asks of a cluster of the noise before it becomes a body.
 pub(crate) struct RecoverRule {
-    /// Its members are carried within this distance by their fitted motion (px).
+    /// The graph's tolerance (px): the unit of `apart`.
     pub tolerance_px: f32,
+    /// Its members are carried within this distance by their fitted motion (px): the typical
+    /// range of a rigid pair the tolerance was derived from, not the tolerance (a third of it by
+    /// default). A body recovered from the noise rests on weaker evidence than HCS's own
+    /// clusters, so it must be rigid at the tracks' own precision. Features dragged along a
+    /// moving outline (a table feature the sliding board covers, whose window follows the
+    /// board's edge) move together within the tolerance, not within this.
+    pub rigid_px: f32,
     /// At least this many members are left once the strays are removed.
     pub min_size: usize,
     /// The median of its members' strays from every body's motion exceeds this many tolerances.
@@ -128,11 +135,11 @@ pub(crate) struct RecoverRule {
 }
 
 /// Bodies HCS peeled apart (see [`crate::HcsParams::recover_peeled`]): clusters of the noise's
-/// own subgraph (`noise_clusters`) that stay rigid (members carried within the rule's tolerance
-/// by their fitted motion, strays removed as in [`rigid_cleanup`]), have fewer edges to every
-/// body than half their internal ones, and that no body carries (the median of their members'
-/// strays from every body's motion exceeds the rule's `apart` tolerances). They become bodies; the
-/// rest stays noise.
+/// own subgraph (`noise_clusters`) that stay rigid (members carried within the rule's `rigid_px`
+/// by their fitted motion, strays removed as in [`rigid_cleanup`]), whose members have edges, on
+/// average, to at most half of every body (HCS's membership rule), and that no body carries (the
+/// median of their members' strays from every body's motion exceeds the rule's `apart`
+/// tolerances). They become bodies; the rest stays noise.
 pub(crate) fn recover_bodies(
     features: &[FeatureTrack],
     edges: &[[u32; 2]],
@@ -142,6 +149,7 @@ pub(crate) fn recover_bodies(
     noise: &mut Vec<u32>,
 ) {
     let (tol, apart) = (rule.tolerance_px as f64, rule.apart);
+    let rigid = (rule.rigid_px as f64).min(tol);
     let min_size = rule.min_size.max(2);
     let bodies: Vec<RigidMotion> = clusters
         .iter()
@@ -155,7 +163,7 @@ pub(crate) fn recover_bodies(
         }
     }
     for mut members in noise_clusters {
-        if make_rigid(features, &mut members, tol, min_size, &mut Vec::new()).is_none() {
+        if make_rigid(features, &mut members, rigid, min_size, &mut Vec::new()).is_none() {
             continue;
         }
         let apart_from_all = bodies.iter().all(|b| {
@@ -166,23 +174,30 @@ pub(crate) fn recover_bodies(
             s.sort_by(f64::total_cmp);
             s[s.len() / 2] > apart * tol
         });
-        // Edges inside the candidate against edges to each body.
+        // Edges from the candidate to each body.
         members.sort_unstable();
         let inside = |v: u32| members.binary_search(&v).is_ok();
-        let mut within = 0usize;
         let mut to = vec![0usize; clusters.len()];
         for e in edges {
             let (a, b) = (inside(e[0]), inside(e[1]));
-            if a && b {
-                within += 1;
-            } else if a || b {
+            if a != b {
                 let o = if a { e[1] } else { e[0] };
                 if label[o as usize] != usize::MAX {
                     to[label[o as usize]] += 1;
                 }
             }
         }
-        let detached = to.iter().all(|&t| 2 * t < within);
+        // HCS's own membership rule: a vertex belongs with a cluster when it has edges to more
+        // than half of it. The candidate belongs with a body when its members have edges, on
+        // average, to more than half of that body's features; it is detached when no body is
+        // such. (Comparing the edge count with the candidate's internal edges instead fails a
+        // link hinged to a body: the few features at the hinge that HCS left in the body each
+        // have edges to the whole link. Toy seeds 17, 24, 29: 41 edges to the block against 78
+        // inside the arm, 16 against 28, 28 against 55.)
+        let detached = to
+            .iter()
+            .zip(clusters.iter())
+            .all(|(&t, c)| 2 * t <= members.len() * c.len());
         if apart_from_all && detached {
             noise.retain(|v| members.binary_search(v).is_err());
             for &v in &members {
@@ -281,6 +296,7 @@ mod tests {
 
     const RULE: RecoverRule = RecoverRule {
         tolerance_px: 1.0,
+        rigid_px: 1.0,
         min_size: 4,
         apart: 3.0,
     };
@@ -347,5 +363,93 @@ mod tests {
         );
         assert_eq!(clusters, vec![a]);
         assert_eq!(noise, b);
+    }
+
+    #[test]
+    fn a_link_whose_hinge_features_stayed_in_the_body_is_recovered() {
+        let (features, _) = two_links(4.0);
+        let clique = |vs: &[u32]| -> Vec<[u32; 2]> {
+            let mut e = Vec::new();
+            for (k, &a) in vs.iter().enumerate() {
+                for &b in &vs[k + 1..] {
+                    e.push([a.min(b), a.max(b)]);
+                }
+            }
+            e
+        };
+        // HCS left B's three features nearest the hinge (8, 9, 10) in A's body, each with edges
+        // to all of B: 15 edges from the other five to the body, against 10 among them. They
+        // reach 3 of the body's 11 features each, so they are B, not part of A's body.
+        let body: Vec<u32> = (0..11).collect();
+        let rest: Vec<u32> = (11..16).collect();
+        let mut edges = clique(&(0..8).collect::<Vec<u32>>());
+        edges.extend(clique(&(8..16).collect::<Vec<u32>>()));
+        for u in 8..11 {
+            for v in 0..8 {
+                edges.push([v, u]);
+            }
+        }
+        let mut clusters = vec![body.clone()];
+        let mut noise = rest.clone();
+        recover_bodies(
+            &features,
+            &edges,
+            &RULE,
+            vec![rest.clone()],
+            &mut clusters,
+            &mut noise,
+        );
+        assert_eq!(clusters, vec![body, rest]);
+        assert!(noise.is_empty());
+    }
+
+    #[test]
+    fn a_group_rigid_only_within_the_tolerance_is_not_recovered() {
+        let (mut features, _) = two_links(4.0);
+        // B's features wobble by up to 0.4 px, each its own way: within the tolerance (1 px) of a
+        // rigid motion, not within a rigid pair's typical range (0.3 px).
+        for (k, f) in features.iter_mut().enumerate().skip(8) {
+            for (t, p) in f.positions.iter_mut().enumerate() {
+                let phase = (t * (k + 1)) as f32 * 0.7;
+                p[0] += 0.4 * phase.sin();
+                p[1] += 0.4 * phase.cos();
+            }
+        }
+        let b: Vec<u32> = (8..16).collect();
+        let mut edges = Vec::new();
+        for (k, &x) in b.iter().enumerate() {
+            for &y in &b[k + 1..] {
+                edges.push([x, y]);
+            }
+        }
+        let a: Vec<u32> = (0..8).collect();
+        let strict = RecoverRule {
+            rigid_px: 0.3,
+            ..RULE
+        };
+        let mut clusters = vec![a.clone()];
+        let mut noise = b.clone();
+        recover_bodies(
+            &features,
+            &edges,
+            &strict,
+            vec![b.clone()],
+            &mut clusters,
+            &mut noise,
+        );
+        assert_eq!(clusters, vec![a.clone()]);
+        assert_eq!(noise, b);
+        // At the tolerance it would be a body.
+        let mut clusters = vec![a.clone()];
+        let mut noise = b.clone();
+        recover_bodies(
+            &features,
+            &edges,
+            &RULE,
+            vec![b.clone()],
+            &mut clusters,
+            &mut noise,
+        );
+        assert_eq!(clusters.len(), 2);
     }
 }

@@ -173,9 +173,7 @@ pub fn derive_tolerance(
         .collect();
     let neighbour_range_px = quantile(&mut nn_ranges, RIGID_QUANTILE);
     let diag = ((width as f32).powi(2) + (height as f32).powi(2)).sqrt();
-    let extreme = (2.0 * (frames.max(2) as f32).ln()).sqrt();
-    let jitter_range = 2.0 * std::f32::consts::SQRT_2 * jitter_px * extreme;
-    let typical = neighbour_range_px.max(jitter_range);
+    let typical = rigid_pair_range(neighbour_range_px, jitter_px, frames);
     let tolerance_px = (params.noise_multiple * typical)
         .max(params.min_tolerance_px)
         .min(params.max_tolerance_fraction * diag)
@@ -189,6 +187,31 @@ pub fn derive_tolerance(
         jitter_px,
         neighbour_range_px,
         method: "derived".into(),
+    }
+}
+
+/// The typical distance range of a rigid pair over `frames` frames: the larger of the measured
+/// neighbour range and what the jitter σ alone gives, 2·√2·σ·√(2 ln T).
+fn rigid_pair_range(neighbour_range_px: f32, jitter_px: f32, frames: usize) -> f32 {
+    let extreme = (2.0 * (frames.max(2) as f32).ln()).sqrt();
+    let jitter_range = 2.0 * std::f32::consts::SQRT_2 * jitter_px * extreme;
+    neighbour_range_px.max(jitter_range)
+}
+
+impl Tolerance {
+    /// The typical distance range of a rigid pair, from which a derived tolerance was set (a
+    /// `noise_multiple` of it, before clamping), over `frames` frames; at most the tolerance. A
+    /// fixed tolerance measured nothing: the tolerance itself.
+    pub fn rigid_pair_range_px(&self, frames: u32) -> f32 {
+        if self.method != "derived" {
+            return self.tolerance_px;
+        }
+        let r = rigid_pair_range(self.neighbour_range_px, self.jitter_px, frames as usize);
+        if r.is_finite() && r > 0.0 {
+            r.min(self.tolerance_px)
+        } else {
+            self.tolerance_px
+        }
     }
 }
 
@@ -727,6 +750,29 @@ mod tests {
             .unwrap();
         }
         (b.build(), labels)
+    }
+
+    #[test]
+    fn a_derived_tolerance_is_a_multiple_of_its_rigid_pair_range_and_a_fixed_one_is_its_own() {
+        let (tracks, _) = scene(100.0, 0.1);
+        let params = GraphParams::default();
+        let g = build_graph(&tracks, &params).unwrap();
+        let r = g.tolerance.rigid_pair_range_px(g.frames);
+        assert!(
+            r > 0.0 && r <= g.tolerance.tolerance_px,
+            "{r} {:?}",
+            g.tolerance
+        );
+        // Unclamped, the tolerance is `noise_multiple` of it.
+        if g.tolerance.tolerance_px > params.min_tolerance_px {
+            assert!((params.noise_multiple * r - g.tolerance.tolerance_px).abs() < 1e-4);
+        }
+        let fixed = GraphParams {
+            tolerance_px: Some(2.5),
+            ..GraphParams::default()
+        };
+        let g = build_graph(&tracks, &fixed).unwrap();
+        assert_eq!(g.tolerance.rigid_pair_range_px(g.frames), 2.5);
     }
 
     #[test]
