@@ -86,6 +86,7 @@ mod error;
 mod focus;
 mod gray;
 mod lk;
+mod monitor;
 mod noise;
 mod pyramid;
 mod region;
@@ -179,6 +180,16 @@ pub struct TrackerParams {
     /// noise (`noise_sigma`), cannot correlate near 1 even when perfectly aligned, and is judged by
     /// what its texture, not its noise, does.
     pub min_correlation: f32,
+    /// Least correlation of a feature's centre (`9 x 9` pixels, turned by the rotation the rigid
+    /// refinement measured) with its appearance at detection, corrected for the frames' noise as
+    /// `min_correlation`, once it has moved: `None` (off, the default); `Some(0.7)` is the value
+    /// measured below. It is also off without `rotation_refinement`, which measures the turn.
+    /// Below it the feature is [`Status::Diverged`]: something else now lies under its point,
+    /// typically a moving outline that covered it a pixel per frame, which the frame-to-frame
+    /// tests cannot see (see the `monitor` module). Off by default because, with it, the toy's
+    /// structure gets worse (27 -> 24 of 30, `docs/results.md`, session 6). The tracks are
+    /// cleaner, and the joint stage then takes a slide's persistent 0.5° bias for a hinge.
+    pub min_appearance_correlation: Option<f32>,
     /// Standard deviation of the frames' pixel noise, grey levels, for the correlation's noise
     /// correction: `None` (the default) estimates it from the first frame (Immerkær's operator,
     /// median of its response; see the `noise` module); `Some(0.0)` turns the correction off.
@@ -227,6 +238,7 @@ impl Default for TrackerParams {
             min_eig_threshold: 1e-4,
             max_residual: 20.0,
             min_correlation: 0.8,
+            min_appearance_correlation: None,
             noise_sigma: None,
             fb_threshold: Some(1.0),
             illumination: true,
@@ -315,6 +327,11 @@ impl TrackerParams {
                 "min_correlation {} is not in [-1, 1]",
                 self.min_correlation
             ));
+        }
+        if let Some(c) = self.min_appearance_correlation {
+            if !(fin(c) && (-1.0..=1.0).contains(&c)) {
+                return bad(format!("min_appearance_correlation {c} is not in [-1, 1]"));
+            }
         }
         if let Some(s) = self.noise_sigma {
             if !(fin(s) && (0.0..=255.0).contains(&s)) {
@@ -524,8 +541,12 @@ pub struct Tracker {
     next: Pyramid,
     ids: Vec<u32>,
     pos: Vec<[f32; 2]>,
+    /// Each alive feature's appearance at detection (`None` at the image's edge: not monitored).
+    refs: Vec<Option<monitor::Reference>>,
     results: Vec<(Status, [f32; 2])>,
-    sorted: Vec<(Status, [f32; 2])>,
+    /// Each feature's turn in the last frame (radians), from the rigid refinement.
+    turns: Vec<f32>,
+    sorted: Vec<(Status, [f32; 2], f32)>,
     order: Vec<u32>,
     next_id: u32,
     record: FrameRecord,
@@ -608,18 +629,19 @@ fn track_feature(
     cfg: &LkConfig,
     size: (f32, f32),
     scratch: &mut Scratch,
-) -> (Status, [f32; 2]) {
+) -> (Status, [f32; 2], f32) {
     let first = track_feature_on(prev, next, p, params, cfg, size, scratch, usize::MAX);
     if !matches!(first.0, Status::Diverged) || prev.n.min(next.n) <= RETRY_LEVELS {
         return first;
     }
     match track_feature_on(prev, next, p, params, cfg, size, scratch, RETRY_LEVELS) {
-        retry @ (Status::Tracked, _) => retry,
+        retry @ (Status::Tracked, _, _) => retry,
         _ => first,
     }
 }
 
-/// [`track_feature`] on at most `max_levels` pyramid levels.
+/// [`track_feature`] on at most `max_levels` pyramid levels; also the turn the rigid refinement
+/// measured (0 without it).
 #[allow(clippy::too_many_arguments)]
 fn track_feature_on(
     prev: &Pyramid,
@@ -630,17 +652,18 @@ fn track_feature_on(
     size: (f32, f32),
     scratch: &mut Scratch,
     max_levels: usize,
-) -> (Status, [f32; 2]) {
+) -> (Status, [f32; 2], f32) {
     let (w, joint) = (&mut scratch.window, &mut scratch.joint);
+    let mut turn = 0.0f32;
     let pos = match lk::track_point(prev, next, p, cfg, w, joint, true, max_levels) {
-        Lk::Outside => return (Status::OutOfView, p),
-        Lk::LowTexture => return (Status::LowTexture, p),
-        Lk::NonFinite => return (Status::Diverged, p),
+        Lk::Outside => return (Status::OutOfView, p, 0.0),
+        Lk::LowTexture => return (Status::LowTexture, p, 0.0),
+        Lk::NonFinite => return (Status::Diverged, p, 0.0),
         Lk::Found { pos, residual, ncc } => {
             let (wd, ht) = size;
             let m = params.border_margin;
             if !(pos[0] >= m && pos[0] <= wd - 1.0 - m && pos[1] >= m && pos[1] <= ht - 1.0 - m) {
-                return (Status::OutOfView, p);
+                return (Status::OutOfView, p, 0.0);
             }
             // A window cut by the image edge compares the template with replicated border pixels:
             // a failure there means the window left the image.
@@ -649,22 +672,27 @@ fn track_feature_on(
                 pos[0] < hw || pos[1] < hw || pos[0] > wd - 1.0 - hw || pos[1] > ht - 1.0 - hw;
             let fail = |s: Status| if cut { Status::OutOfView } else { s };
             if !(residual <= params.max_residual && ncc >= params.min_correlation) {
-                return (fail(Status::Diverged), p);
+                return (fail(Status::Diverged), p, 0.0);
             }
             // A point that did not move did not turn either (only a pivot stays put on a turning
             // surface, and there the turn moves nothing): skip the refinement for it, which is
             // most of a scene's background.
             let moved = (pos[0] - p[0]).hypot(pos[1] - p[1]);
             if params.rotation_refinement && moved >= rigid::STILL_PX {
-                rigid::refine(
+                match rigid::refine(
                     &prev.levels[0],
                     &next.levels[0],
                     p,
                     pos,
                     w,
                     &mut scratch.rigid,
-                )
-                .unwrap_or(pos)
+                ) {
+                    Some((q, theta)) => {
+                        turn = theta;
+                        q
+                    }
+                    None => pos,
+                }
             } else {
                 pos
             }
@@ -678,7 +706,7 @@ fn track_feature_on(
             Lk::Found { pos: back, .. }
                 if (back[0] - p[0]).powi(2) + (back[1] - p[1]).powi(2) <= thr * thr => {}
             // The window has no texture left in the new frame.
-            Lk::LowTexture => return (Status::LowTexture, p),
+            Lk::LowTexture => return (Status::LowTexture, p, 0.0),
             _ => {
                 let hw = (params.window / 2) as f32;
                 let (wd, ht) = size;
@@ -691,11 +719,12 @@ fn track_feature_on(
                         Status::ForwardBackward
                     },
                     p,
+                    0.0,
                 );
             }
         }
     }
-    (Status::Tracked, pos)
+    (Status::Tracked, pos, turn)
 }
 
 impl Tracker {
@@ -739,6 +768,8 @@ impl Tracker {
             next: Pyramid::default(),
             ids: Vec::new(),
             pos: Vec::new(),
+            refs: Vec::new(),
+            turns: Vec::new(),
             results: Vec::new(),
             sorted: Vec::new(),
             order: Vec::new(),
@@ -787,6 +818,7 @@ impl Tracker {
                 .push(TrackPoint::tracked(t.next_id, p[0], p[1]));
             t.ids.push(t.next_id);
             t.pos.push(p);
+            t.refs.push(monitor::reference(&t.prev.levels[0], p));
             t.next_id += 1;
         }
         let t2 = Instant::now();
@@ -867,14 +899,35 @@ impl Tracker {
         self.results.clear();
         self.results
             .resize(self.pos.len(), (Status::Tracked, [0.0; 2]));
-        for (&i, r) in self.order.iter().zip(&self.sorted) {
-            self.results[i as usize] = *r;
+        self.turns.clear();
+        self.turns.resize(self.pos.len(), 0.0);
+        for (&i, &(status, pos, turn)) in self.order.iter().zip(&self.sorted) {
+            self.results[i as usize] = (status, pos);
+            self.turns[i as usize] = turn;
         }
         let t2 = Instant::now();
         timings.track = t2 - t1;
 
         // A feature that entered an ignored pixel of the region's mask is lost.
         self.params.region.mark_masked(&mut self.results);
+
+        // A feature whose centre no longer looks as at its detection is lost (`monitor`).
+        if let (Some(min), true) = (
+            self.params.min_appearance_correlation,
+            self.params.rotation_refinement,
+        ) {
+            let level = &self.next.levels[0];
+            for ((res, turn), r) in self.results.iter_mut().zip(&self.turns).zip(&mut self.refs) {
+                let Some(r) = r else { continue };
+                if res.0 != Status::Tracked {
+                    continue;
+                }
+                r.turn += turn;
+                if !monitor::still_matches(level, res.1, r, self.lk.noise_var, min) {
+                    res.0 = Status::Diverged;
+                }
+            }
+        }
 
         // Record and compact the alive lists.
         self.record.frame = index;
@@ -890,6 +943,7 @@ impl Tracker {
                     .push(TrackPoint::tracked(id, pos[0], pos[1]));
                 self.ids[keep] = id;
                 self.pos[keep] = pos;
+                self.refs.swap(keep, i);
                 keep += 1;
             } else {
                 let last = self.pos[i];
@@ -905,6 +959,7 @@ impl Tracker {
         }
         self.ids.truncate(keep);
         self.pos.truncate(keep);
+        self.refs.truncate(keep);
 
         let mut detected = 0;
         if self.params.redetect && index % self.params.redetect_every == 0 {
@@ -961,6 +1016,7 @@ impl Tracker {
                 .push(TrackPoint::tracked(self.next_id, p[0], p[1]));
             self.ids.push(self.next_id);
             self.pos.push(p);
+            self.refs.push(monitor::reference(&self.next.levels[0], p));
             self.next_id += 1;
         }
         n

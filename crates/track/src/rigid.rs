@@ -66,8 +66,9 @@ pub(crate) struct RigidScratch {
 
 /// Refine `q` (the translational estimate in `next` of the point `p` of `prev`) with a rigid warp.
 /// `w` holds the finest level's template at `p` (and, in `w.buf`, the window of `next` sampled at
-/// `q`), as `lk::track_point` leaves it. Returns the refined position, or `None` when the
-/// refinement is not trustworthy (then the caller keeps `q`).
+/// `q`), as `lk::track_point` leaves it. Returns the refined position and the window's turn
+/// (radians, image frame), or `None` when the refinement is not trustworthy (then the caller keeps
+/// `q`).
 pub(crate) fn refine(
     prev: &Level,
     next: &Level,
@@ -75,7 +76,7 @@ pub(crate) fn refine(
     q: [f32; 2],
     w: &Window,
     s: &mut RigidScratch,
-) -> Option<[f32; 2]> {
+) -> Option<([f32; 2], f32)> {
     let (win, hw, wp) = w.dims();
     // Windows cut by the image edge would compare replicated border pixels: keep the
     // translational estimate there.
@@ -188,7 +189,7 @@ pub(crate) fn refine(
         }
     }
     let moved = ((t[0] - q[0]).powi(2) + (t[1] - q[1]).powi(2)).sqrt();
-    (moved <= RIGID_MAX_CORRECTION_PX && theta.abs() < RIGID_MAX_TURN).then_some(t)
+    (moved <= RIGID_MAX_CORRECTION_PX && theta.abs() < RIGID_MAX_TURN).then_some((t, theta))
 }
 
 fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {

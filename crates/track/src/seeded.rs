@@ -33,6 +33,7 @@ impl Tracker {
         t.record.points.clear();
         t.ids.clear();
         t.pos.clear();
+        t.refs.clear();
         for c in t.cell_target.iter_mut() {
             *c = 0;
         }
@@ -51,6 +52,8 @@ impl Tracker {
                 .push(TrackPoint::tracked(i as u32, p[0], p[1]));
             t.ids.push(i as u32);
             t.pos.push(*p);
+            t.refs
+                .push(crate::monitor::reference(&t.prev.levels[0], *p));
         }
         t.next_id = points.len() as u32;
         Ok(t)

@@ -1,0 +1,172 @@
+//! Appearance monitoring: a feature whose centre no longer looks as it did when it was detected is
+//! lost (Shi & Tomasi, "Good features to track", CVPR 1994, §3: feature monitoring against the
+//! first frame's window).
+//!
+//! The frame-to-frame tests (residual, correlation, forward–backward) compare a window with the
+//! previous frame's. A feature that a moving outline covers a pixel per frame passes them all: the
+//! window slides along with the outline (a table point the sliding board covers follows the
+//! board's end; a point beside a turning link follows its edge), and its distances to other such
+//! points stay constant enough to make a false body. So each feature keeps the `9 x 9` patch
+//! around it at detection and, once it has moved, the patch around its tracked position, turned by
+//! the rotation the rigid refinement measured, is correlated with it every frame. The window's
+//! centre is the feature's own point: when something else covers it the correlation falls,
+//! however well the outer window matched. A window straddling a link's outline, which the
+//! 21-pixel test already copes with, keeps a centre on the link.
+//!
+//! Measured offline on two simulated toy trials (seeds 1 and 17; `docs/results.md`, session 6).
+//! Of the features that moved and ended within 1 px of the truth, none fell below 0.7 in any frame
+//! (the least was 0.77). Of those more than 3 px off, 58–68 % did. Off by default
+//! ([`crate::TrackerParams::min_appearance_correlation`]).
+
+use crate::lk::bilinear_noise_factor;
+use crate::pyramid::Level;
+
+/// Half-width of the monitored patch (a `9 x 9` patch).
+pub(crate) const HW: usize = 4;
+/// Pixels of the monitored patch.
+pub(crate) const LEN: usize = (2 * HW + 1) * (2 * HW + 1);
+/// A feature is monitored once it is this far (pixels) from where it was detected; before, the
+/// frame-to-frame tests see all there is.
+pub(crate) const MIN_TRAVEL_PX: f32 = 0.5;
+/// Mean bilinear noise factor over uniformly distributed sub-pixel offsets: `(2/3)^2`.
+const MEAN_BILINEAR_NOISE: f32 = 4.0 / 9.0;
+
+/// A feature's reference appearance.
+#[derive(Clone, Debug)]
+pub(crate) struct Reference {
+    /// Where it was detected.
+    pub origin: [f32; 2],
+    /// The patch there.
+    pub patch: [f32; LEN],
+    /// Noise variance of the patch's pixels, relative to a pixel's.
+    pub noise_factor: f32,
+    /// Rotation of the feature's surface since detection (radians, image frame), summed from the
+    /// rigid refinement's frame-to-frame estimates.
+    pub turn: f32,
+}
+
+/// The `9 x 9` patch of `level` around `c`, turned by `theta`, bilinear; `None` when a sample
+/// falls outside the padded image.
+pub(crate) fn sample(level: &Level, c: [f32; 2], theta: f32) -> Option<[f32; LEN]> {
+    let (sn, cs) = theta.sin_cos();
+    let mut out = [0.0f32; LEN];
+    let pad = level.pad as f32;
+    let (maxx, maxy) = (
+        (level.w + 2 * level.pad) as f32 - 2.0,
+        (level.h + 2 * level.pad) as f32 - 2.0,
+    );
+    let h = HW as i32;
+    let mut k = 0;
+    for dy in -h..=h {
+        for dx in -h..=h {
+            let (fx, fy) = (dx as f32, dy as f32);
+            let x = c[0] + cs * fx - sn * fy + pad;
+            let y = c[1] + sn * fx + cs * fy + pad;
+            if !(x >= 0.0 && y >= 0.0 && x <= maxx && y <= maxy) {
+                return None;
+            }
+            let (x0, y0) = (x.floor(), y.floor());
+            let (ax, ay) = (x - x0, y - y0);
+            let i = y0 as usize * level.stride + x0 as usize;
+            let img = &level.img;
+            let top = img[i] * (1.0 - ax) + img[i + 1] * ax;
+            let bottom = img[i + level.stride] * (1.0 - ax) + img[i + level.stride + 1] * ax;
+            out[k] = top * (1.0 - ay) + bottom * ay;
+            k += 1;
+        }
+    }
+    Some(out)
+}
+
+/// The reference of a feature detected at `p` in `level`, or `None` at the image's edge (such a
+/// feature is not monitored).
+pub(crate) fn reference(level: &Level, p: [f32; 2]) -> Option<Reference> {
+    let patch = sample(level, p, 0.0)?;
+    Some(Reference {
+        origin: p,
+        patch,
+        noise_factor: bilinear_noise_factor(p[0] - p[0].floor(), p[1] - p[1].floor()),
+        turn: 0.0,
+    })
+}
+
+/// Whether a feature now at `q` in `level` still looks like its reference: the correlation of the
+/// two patches, corrected for the frames' pixel noise of variance `noise_var` (as the tracker's own
+/// correlation test, [`crate::lk::noise_corrected`]), is at least `min`. A feature near where it
+/// was detected, or whose patch leaves the image, passes (the other tests decide).
+pub(crate) fn still_matches(
+    level: &Level,
+    q: [f32; 2],
+    r: &Reference,
+    noise_var: f32,
+    min: f32,
+) -> bool {
+    if (q[0] - r.origin[0]).hypot(q[1] - r.origin[1]) < MIN_TRAVEL_PX {
+        return true;
+    }
+    let Some(now) = sample(level, q, r.turn) else {
+        return true;
+    };
+    let n = LEN as f32;
+    let (ma, mb) = (r.patch.iter().sum::<f32>() / n, now.iter().sum::<f32>() / n);
+    let (mut sab, mut saa, mut sbb) = (0.0f32, 0.0f32, 0.0f32);
+    for (a, b) in r.patch.iter().zip(&now) {
+        let (da, db) = (a - ma, b - mb);
+        sab += da * db;
+        saa += da * da;
+        sbb += db * db;
+    }
+    if !(saa > 0.0 && sbb > 0.0) {
+        // A flat patch: nothing to compare (the low-texture test is the tracker's).
+        return true;
+    }
+    let ncc = sab / (saa * sbb).sqrt();
+    let corrected = crate::lk::noise_corrected(
+        ncc,
+        saa / n,
+        noise_var * r.noise_factor,
+        sbb / n,
+        noise_var * MEAN_BILINEAR_NOISE,
+    );
+    corrected >= min
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pyramid::Pyramid;
+    use crate::synth::BlobTexture;
+
+    fn level0(img: &crate::GrayImage) -> Pyramid {
+        let mut p = Pyramid::default();
+        p.build(img, 1, 12);
+        p
+    }
+
+    #[test]
+    fn a_turned_and_moved_texture_matches_and_another_does_not() {
+        let tex = BlobTexture::new(7, 0.0, 0.0, 128.0, 128.0, 40.0, 200.0);
+        let a = tex.render(128, 128, |x, y| (x, y));
+        // The texture turned by 0.3 rad about (64, 64).
+        let (s, c) = 0.3f32.sin_cos();
+        let b = tex.render(128, 128, |x, y| {
+            let (dx, dy) = (x - 64.0, y - 64.0);
+            (64.0 + c * dx + s * dy, 64.0 - s * dx + c * dy)
+        });
+        let other =
+            BlobTexture::new(8, 0.0, 0.0, 128.0, 128.0, 40.0, 200.0)
+                .render(128, 128, |x, y| (x, y));
+        let (pa, pb, po) = (level0(&a), level0(&b), level0(&other));
+        let p = [50.0f32, 60.0];
+        let mut r = reference(&pa.levels[0], p).unwrap();
+        // Where the point went.
+        let (dx, dy) = (p[0] - 64.0, p[1] - 64.0);
+        let q = [64.0 + c * dx - s * dy, 64.0 + s * dx + c * dy];
+        r.turn = 0.3;
+        assert!(still_matches(&pb.levels[0], q, &r, 0.0, 0.9));
+        // Without the turn the patch matches less well; another texture not at all.
+        assert!(!still_matches(&po.levels[0], q, &r, 0.0, 0.7));
+        // Near its origin a feature is not monitored.
+        assert!(still_matches(&po.levels[0], [50.2, 60.1], &r, 0.0, 0.7));
+    }
+}
