@@ -175,6 +175,17 @@ pub fn run_trials(
     task: Option<f64>,
     progress: &(dyn Fn(&Trial) + Sync),
 ) -> Result<Vec<Trial>, CliError> {
+    run_each(objects, seeds, |o, s| trial(o, s, params, task), progress)
+}
+
+/// `run` for every object and seed, in parallel across trials, in (object, seed) order;
+/// `progress` sees each trial as it ends.
+pub fn run_each(
+    objects: &[String],
+    seeds: std::ops::Range<u64>,
+    run: impl Fn(&str, u64) -> Result<Trial, CliError> + Sync,
+    progress: &(dyn Fn(&Trial) + Sync),
+) -> Result<Vec<Trial>, CliError> {
     let jobs: Vec<(String, u64)> = objects
         .iter()
         .flat_map(|o| seeds.clone().map(move |s| (o.clone(), s)))
@@ -182,7 +193,7 @@ pub fn run_trials(
     let results: Vec<Result<Trial, CliError>> = jobs
         .par_iter()
         .map(|(o, s)| {
-            let r = trial(o, *s, params, task);
+            let r = run(o, *s);
             if let Ok(t) = &r {
                 progress(t);
             }

@@ -196,22 +196,12 @@ pub fn run_explore_trials(
     settings: &ExploreSettings,
     progress: &(dyn Fn(&Trial) + Sync),
 ) -> Result<Vec<Trial>, CliError> {
-    use rayon::prelude::*;
-    let jobs: Vec<(String, u64)> = objects
-        .iter()
-        .flat_map(|o| seeds.clone().map(move |s| (o.clone(), s)))
-        .collect();
-    let results: Vec<Result<Trial, CliError>> = jobs
-        .par_iter()
-        .map(|(o, s)| {
-            let r = explore_trial(o, *s, params, settings);
-            if let Ok(t) = &r {
-                progress(t);
-            }
-            r
-        })
-        .collect();
-    results.into_iter().collect()
+    crate::eval::run_each(
+        objects,
+        seeds,
+        |o, s| explore_trial(o, s, params, settings),
+        progress,
+    )
 }
 
 /// The adaptive push among the bodies alone (unexplained features set aside).

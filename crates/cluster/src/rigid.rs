@@ -294,6 +294,17 @@ mod tests {
         assert_eq!(noise, vec![0, 1, 2, 6]);
     }
 
+    /// Every edge among `vs`.
+    fn clique(vs: &[u32]) -> Vec<[u32; 2]> {
+        let mut e = Vec::new();
+        for (k, &a) in vs.iter().enumerate() {
+            for &b in &vs[k + 1..] {
+                e.push([a.min(b), a.max(b)]);
+            }
+        }
+        e
+    }
+
     const RULE: RecoverRule = RecoverRule {
         tolerance_px: 1.0,
         rigid_px: 1.0,
@@ -304,15 +315,6 @@ mod tests {
     #[test]
     fn a_peeled_link_is_recovered_but_fragments_and_attached_groups_stay_noise() {
         let (features, _) = two_links(4.0);
-        let clique = |vs: &[u32]| -> Vec<[u32; 2]> {
-            let mut e = Vec::new();
-            for (k, &a) in vs.iter().enumerate() {
-                for &b in &vs[k + 1..] {
-                    e.push([a.min(b), a.max(b)]);
-                }
-            }
-            e
-        };
         let a: Vec<u32> = (0..8).collect();
         let b: Vec<u32> = (8..16).collect();
         let mut edges = clique(&a);
@@ -368,15 +370,6 @@ mod tests {
     #[test]
     fn a_link_whose_hinge_features_stayed_in_the_body_is_recovered() {
         let (features, _) = two_links(4.0);
-        let clique = |vs: &[u32]| -> Vec<[u32; 2]> {
-            let mut e = Vec::new();
-            for (k, &a) in vs.iter().enumerate() {
-                for &b in &vs[k + 1..] {
-                    e.push([a.min(b), a.max(b)]);
-                }
-            }
-            e
-        };
         // HCS left B's three features nearest the hinge (8, 9, 10) in A's body, each with edges
         // to all of B: 15 edges from the other five to the body, against 10 among them. They
         // reach 3 of the body's 11 features each, so they are B, not part of A's body.
@@ -416,12 +409,7 @@ mod tests {
             }
         }
         let b: Vec<u32> = (8..16).collect();
-        let mut edges = Vec::new();
-        for (k, &x) in b.iter().enumerate() {
-            for &y in &b[k + 1..] {
-                edges.push([x, y]);
-            }
-        }
+        let edges = clique(&b);
         let a: Vec<u32> = (0..8).collect();
         let strict = RecoverRule {
             rigid_px: 0.3,
