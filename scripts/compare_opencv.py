@@ -368,7 +368,7 @@ def main():
     d, g, maps = photo_sequence(photo_path(args.photo))
     seqs.append(("photo-affine", d, g, maps))
 
-    keys = ["ours1", "ours_cvwork", "oursN", "cv_plain", "cv_pyr", "det_ours", "det_cv"]
+    keys = ["ours1", "ours_cvwork", "ours_monitor", "oursN", "cv_plain", "cv_pyr", "det_ours", "det_cv"]
     ms, acc = {}, {}
     threads_n = None
     for name, d, frames, maps in seqs:
@@ -390,7 +390,7 @@ def main():
                 json.dump(truth, f)
         print(f"{name}: {len(frames)} frames, {len(pts)} points; timing x{args.reps} ...", flush=True)
         timing = {k: [] for k in keys}
-        ours_rec = cv_rec = None
+        ours_rec = cv_rec = mon_rec = None
 
         def ours(config, threads):
             out = os.path.join(d, f"ours-{config}-{threads}.json")
@@ -409,6 +409,9 @@ def main():
             cv_rec = rec
             timing["cv_pyr"] += cv_pyramid_times(frames)
             timing["ours_cvwork"] += ours("opencv", 1)["step_cpu_s"][0]
+            mon = ours("monitor", 1)
+            timing["ours_monitor"] += mon["step_cpu_s"][0]
+            mon_rec = mon["frames"]
             on = ours("default", 0)
             timing["oursN"] += on["step_s"][0]
             threads_n = on["threads"]
@@ -432,6 +435,8 @@ def main():
         acc[name] = {
             "OpenCV": accuracy(truth, cv_rec, cv_p),
             "ours": accuracy(truth, ours_rec, ours_pairs),
+            # The one-step pairs start afresh each frame, where monitoring never applies.
+            "ours, monitoring": accuracy(truth, mon_rec, ours_pairs),
         }
 
     md = args.markdown
@@ -444,6 +449,7 @@ def main():
         ("OpenCV, previous pyramid kept (estimate)", "cv_reuse", None),
         ("ours, default (FB check, rigid refinement), 1 thread", "ours1", "track"),
         ("ours, OpenCV's work (no FB check, no rigid refinement), 1 thread", "ours_cvwork", "track"),
+        ("ours, default + appearance monitoring (option), 1 thread", "ours_monitor", "track"),
         (f"ours, default, {threads_n} threads (rayon)", "oursN", "track"),
         ("detection: OpenCV goodFeaturesToTrack", "det_cv", None),
         ("detection: ours detect_features, 1 thread", "det_ours", "detect"),
@@ -467,7 +473,7 @@ def main():
            "kept", "kept within 5 px", "gross (> 5 px)", "tracked while hidden"]
     rows = []
     for name in acc:
-        for who in ["OpenCV", "ours"]:
+        for who in ["OpenCV", "ours", "ours, monitoring"]:
             a = acc[name][who]
             rows.append([name, who, f"{a['one_med']:.3f} px", f"{a['one_p95']:.3f} px",
                          f"{a['e60_med']:.3f} px", f"{a['e60_p95']:.3f} px",

@@ -1,5 +1,6 @@
 //! `articulate-track --frames A..B`: only that range of the source is tracked, from both passes of
-//! the focus pass, and a range that selects nothing or is malformed is refused.
+//! the focus pass, and a range that selects nothing or is malformed is refused. Also
+//! `articulate-track --monitor`.
 
 mod common;
 
@@ -81,4 +82,39 @@ fn bad_frame_ranges_are_refused() {
         );
         assert!(!out.exists(), "{range}: an output was written");
     }
+}
+
+/// `--monitor` turns the appearance test on (recorded in the tracks' provenance) and loses more
+/// points than the default, never fewer.
+#[test]
+fn monitor_is_recorded_and_loses_at_least_as_many_points() {
+    let frames = scissors_frames();
+    let dir = temp_dir("monitor");
+    let lost = |extra: &[&str], name: &str| {
+        let out = dir.join(name);
+        let mut args = vec![
+            frames.to_str().unwrap(),
+            "--no-focus",
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let o = run("articulate-track", &args, None);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let bytes = std::fs::read(&out).unwrap();
+        let read = articulate_traj::read_tracks(&mut &bytes[..], name).unwrap();
+        let complete = read.tracks.complete().len();
+        (read.tracks.header.params_json, complete)
+    };
+    let (plain_params, plain_complete) = lost(&[], "plain.tracks");
+    let (params, complete) = lost(&["--monitor"], "monitor.tracks");
+    assert!(
+        plain_params.contains("\"min_appearance_correlation\":null"),
+        "{plain_params}"
+    );
+    assert!(
+        params.contains("\"min_appearance_correlation\":0.7"),
+        "{params}"
+    );
+    assert!(complete <= plain_complete, "{complete} > {plain_complete}");
 }

@@ -1,0 +1,70 @@
+//! Appearance monitoring (`TrackerParams::min_appearance_correlation`) against the simulator's
+//! ground truth: on a simulated push it loses points that ended far from their surface, and keeps
+//! nearly all that ended on it.
+
+use articulate_sim::{Scene, SceneSpec};
+use articulate_track::{GrayImage, Tracker, TrackerParams};
+
+/// Track the scene's frames; per point tracked to the end, its distance there from where its
+/// frame-0 surface point went (`None`: the truth does not know it).
+fn end_errors(
+    frames: &[GrayImage],
+    truth: &articulate_sim::GroundTruth,
+    params: TrackerParams,
+) -> Vec<f64> {
+    let mut t = Tracker::new(params, &frames[0]).unwrap();
+    let start: std::collections::BTreeMap<u32, [f32; 2]> = t.alive().collect();
+    for f in &frames[1..] {
+        t.step(f).unwrap();
+    }
+    let last = frames.len() - 1;
+    t.alive()
+        .filter_map(|(id, q)| {
+            let p = start.get(&id)?;
+            let want = truth.track_point(0, [p[0] as f64, p[1] as f64], last)?;
+            Some((q[0] as f64 - want[0]).hypot(q[1] as f64 - want[1]))
+        })
+        .collect()
+}
+
+#[test]
+fn monitoring_loses_points_far_from_their_surface_and_keeps_those_on_it() {
+    for (object, seed) in [("toy", 1u64), ("scissors", 0)] {
+        let spec = SceneSpec::paper(object).unwrap();
+        let mut scene = Scene::new(&spec, seed).unwrap();
+        let frames: Vec<GrayImage> = scene
+            .explore()
+            .unwrap()
+            .iter()
+            .map(GrayImage::from_rgb8)
+            .collect();
+        let truth = scene.truth();
+        let plain = end_errors(&frames, &truth, TrackerParams::default());
+        let monitored = end_errors(
+            &frames,
+            &truth,
+            TrackerParams {
+                min_appearance_correlation: Some(0.7),
+                ..TrackerParams::default()
+            },
+        );
+        let count = |v: &[f64], f: &dyn Fn(f64) -> bool| v.iter().filter(|&&e| f(e)).count();
+        let (good_p, good_m) = (
+            count(&plain, &|e| e <= 1.0),
+            count(&monitored, &|e| e <= 1.0),
+        );
+        let (bad_p, bad_m) = (count(&plain, &|e| e > 3.0), count(&monitored, &|e| e > 3.0));
+        eprintln!(
+            "{object} seed {seed}: within 1 px {good_p} -> {good_m}, over 3 px {bad_p} -> {bad_m}"
+        );
+        assert!(bad_p > 0, "{object}: no point over 3 px off to lose");
+        assert!(
+            good_m as f64 >= 0.95 * good_p as f64,
+            "{object}: {good_m} points within 1 px with monitoring, {good_p} without"
+        );
+        assert!(
+            bad_m <= bad_p / 2,
+            "{object}: {bad_m} points over 3 px off with monitoring, {bad_p} without"
+        );
+    }
+}
