@@ -409,7 +409,7 @@ def main():
             cv_rec = rec
             timing["cv_pyr"] += cv_pyramid_times(frames)
             timing["ours_cvwork"] += ours("opencv", 1)["step_cpu_s"][0]
-            mon = ours("monitor", 1)
+            mon = ours("nomonitor", 1)
             timing["ours_monitor"] += mon["step_cpu_s"][0]
             mon_rec = mon["frames"]
             on = ours("default", 0)
@@ -436,7 +436,7 @@ def main():
             "OpenCV": accuracy(truth, cv_rec, cv_p),
             "ours": accuracy(truth, ours_rec, ours_pairs),
             # The one-step pairs start afresh each frame, where monitoring never applies.
-            "ours, monitoring": accuracy(truth, mon_rec, ours_pairs),
+            "ours, no monitoring": accuracy(truth, mon_rec, ours_pairs),
         }
 
     md = args.markdown
@@ -449,7 +449,7 @@ def main():
         ("OpenCV, previous pyramid kept (estimate)", "cv_reuse", None),
         ("ours, default (FB check, rigid refinement), 1 thread", "ours1", "track"),
         ("ours, OpenCV's work (no FB check, no rigid refinement), 1 thread", "ours_cvwork", "track"),
-        ("ours, default + appearance monitoring (option), 1 thread", "ours_monitor", "track"),
+        ("ours, default without appearance monitoring, 1 thread", "ours_monitor", "track"),
         (f"ours, default, {threads_n} threads (rayon)", "oursN", "track"),
         ("detection: OpenCV goodFeaturesToTrack", "det_cv", None),
         ("detection: ours detect_features, 1 thread", "det_ours", "detect"),
@@ -473,7 +473,7 @@ def main():
            "kept", "kept within 5 px", "gross (> 5 px)", "tracked while hidden"]
     rows = []
     for name in acc:
-        for who in ["OpenCV", "ours", "ours, monitoring"]:
+        for who in ["OpenCV", "ours", "ours, no monitoring"]:
             a = acc[name][who]
             rows.append([name, who, f"{a['one_med']:.3f} px", f"{a['one_p95']:.3f} px",
                          f"{a['e60_med']:.3f} px", f"{a['e60_p95']:.3f} px",

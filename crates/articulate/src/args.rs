@@ -68,12 +68,13 @@ pub struct TrackArgs {
     /// Re-detect features where they were lost (new ids), every 10 frames.
     #[arg(long)]
     pub redetect: bool,
-    /// Lose a feature once its centre (9x9 px, turned as the surface turned) correlates less than
-    /// 0.7 with its appearance at detection: a point something else now covers, such as a moving
-    /// outline the window slid along (on the simulated scissors: 0 points tracked while hidden
-    /// instead of 6, docs/benchmarks.md). Off by default, and `articulate run` keeps it off.
+    /// Keep a feature whose centre (9x9 px, turned as the surface turned) no longer looks as it
+    /// did at detection. By default such a feature is lost once the correlation falls below 0.7:
+    /// something else now covers its point, such as a moving outline its window slid along (on
+    /// the simulated scissors, 6 points tracked while hidden without the test, 0 with it;
+    /// docs/benchmarks.md).
     #[arg(long)]
-    pub monitor: bool,
+    pub no_monitor: bool,
     /// Track only the scene's features, without the focus pass that adds features where the
     /// first pass saw motion (the focus pass reads the frames twice, so stdin never has it).
     #[arg(long)]

@@ -87,24 +87,27 @@ fn toy() {
 }
 
 #[test]
-fn toy_block_arm_peeled_apart_by_hcs_is_recovered() {
-    // Seed 6: the block arm's 15 well-tracked features are a clique of the distance graph, but
-    // drifting features joined it to the block, and HCS cut it off vertex by vertex; the
-    // clustering recovers it from the noise (`HcsParams::recover_peeled`).
+fn toy_block_arm_once_peeled_apart_by_hcs_has_its_body() {
+    // Seed 6: the block arm's 15 well-tracked features are a clique of the distance graph. Before
+    // the tracker's appearance monitoring, drifting features joined it to the block and HCS cut
+    // it off vertex by vertex, and only the recovery of peeled bodies
+    // (`HcsParams::recover_peeled`) brought it back. With monitoring those features are lost and
+    // the arm is found directly (on all 30 seeds, with or without the recovery); the recovery's
+    // own rules are unit-tested in `crates/cluster/src/rigid.rs`.
     let t = eval::trial("toy", 6, &PipelineParams::default(), None).expect("trial runs");
     let s = t.score.expect("scored");
     assert!(s.structure_correct, "{:?}", s.problems);
-    let mut off = PipelineParams::default();
-    off.hcs.recover_peeled = false;
-    let s = eval::trial("toy", 6, &off, None)
-        .expect("trial runs")
-        .score
-        .expect("scored");
-    assert!(
-        s.problems
-            .iter()
-            .any(|p| p.contains("block_arm") && p.contains("no body")),
-        "{:?}",
-        s.problems
-    );
+}
+
+#[test]
+fn toy_seeds_that_failed_before_session_6_are_right() {
+    // 17 and 29: groups of table features dragged along a moving outline made extra bodies
+    // (appearance monitoring loses them); 24: the block arm was peeled apart by HCS; 27: the
+    // slide was missed. With the monitoring's cleaner tracks a slide's persistent 0.5° bias also
+    // made hinges, which the far-pivot rule sets aside.
+    for seed in [17, 24, 27, 29] {
+        let t = eval::trial("toy", seed, &PipelineParams::default(), None).expect("trial runs");
+        let s = t.score.expect("scored");
+        assert!(s.structure_correct, "toy seed {seed}: {:?}", s.problems);
+    }
 }

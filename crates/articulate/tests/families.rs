@@ -121,7 +121,7 @@ fn folding_rule() {
 
 #[test]
 fn pocket_knife() {
-    // 19 of 30 right. Seed 0 is one of those where the saw (the pushed link, under the
+    // 18 of 30 right (session 6). Seed 0 is one of those where the saw (the pushed link, under the
     // fingertip and the finger) keeps too few features for a body: handle, blade and the blade's
     // pin are still right.
     correct("pocket-knife", 2);
@@ -131,8 +131,9 @@ fn pocket_knife() {
 
 #[test]
 fn caliper() {
-    // 30 of 30 right (seed 6 took the slide for a revolute joint about a distant point before the
-    // graph's local motions left out neighbours they do not carry).
+    // 29 of 30 right (session 6; seed 6, which took the slide for a revolute joint about a
+    // distant point before the graph's local motions left out neighbours they do not carry, now
+    // misses it).
     correct("caliper", 0);
     correct("caliper", 1);
 }
@@ -149,8 +150,8 @@ fn scissors_and_pliers() {
 #[test]
 fn two_pushes() {
     // 25 of 30 right from both pushes (the 5 others: a pliers or scissors link without a body).
-    // From the first push alone, every one of the 30 has a joint that is not there (51 slides of
-    // an object against the table in all); from both, none.
+    // From the first push alone, every one of the 30 has a joint that is not there (54 wrong
+    // joints in all, most of them slides of an object against the table); from both, none.
     for seed in [0, 1] {
         let t = eval::trial("two-pushes", seed, &PipelineParams::default(), None).unwrap();
         is_correct("two-pushes", seed, t.score.as_ref().expect("scored"));
@@ -165,8 +166,8 @@ fn two_pushes() {
 
 #[test]
 fn toy_three_pushes() {
-    // Right in 16 of 30 from the first push, 19 from two, 16 from all three (seeds whose links
-    // lose their features over the longer sequence, and slides missed). Seed 3 is wrong from
+    // Right in 25 of 30 from the first push, 25 from two, 22 from all three (session 6; seeds
+    // whose links lose their features over the longer sequence). Seed 3 is wrong from
     // the first push alone (a body mixing links) and right from all three.
     let t = eval::trial("toy-three-pushes", 3, &PipelineParams::default(), None).unwrap();
     is_correct("toy-three-pushes", 3, t.score.as_ref().expect("scored"));
@@ -188,7 +189,7 @@ fn scissors_moving_camera() {
 
 #[test]
 fn toy_on_poster() {
-    // 29 of 30 right (26 of 30 on the wood table). Seed 0 took the slide for a revolute joint
+    // 30 of 30 right (session 6; seed 4 split the board in two before). Seed 0 took the slide for a revolute joint
     // before the graph's local motions left out neighbours they do not carry; seed 4 splits the
     // board in two.
     correct("toy-on-poster", 0);

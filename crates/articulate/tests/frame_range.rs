@@ -1,6 +1,6 @@
 //! `articulate-track --frames A..B`: only that range of the source is tracked, from both passes of
 //! the focus pass, and a range that selects nothing or is malformed is refused. Also
-//! `articulate-track --monitor`.
+//! `articulate-track --no-monitor`.
 
 mod common;
 
@@ -84,8 +84,8 @@ fn bad_frame_ranges_are_refused() {
     }
 }
 
-/// `--monitor` turns the appearance test on (recorded in the tracks' provenance) and loses more
-/// points than the default, never fewer.
+/// The appearance test is on by default and `--no-monitor` turns it off (both recorded in the
+/// tracks' provenance); with it the tracker loses more points, never fewer.
 #[test]
 fn monitor_is_recorded_and_loses_at_least_as_many_points() {
     let frames = scissors_frames();
@@ -106,8 +106,8 @@ fn monitor_is_recorded_and_loses_at_least_as_many_points() {
         let complete = read.tracks.complete().len();
         (read.tracks.header.params_json, complete)
     };
-    let (plain_params, plain_complete) = lost(&[], "plain.tracks");
-    let (params, complete) = lost(&["--monitor"], "monitor.tracks");
+    let (plain_params, plain_complete) = lost(&["--no-monitor"], "plain.tracks");
+    let (params, complete) = lost(&[], "monitor.tracks");
     assert!(
         plain_params.contains("\"min_appearance_correlation\":null"),
         "{plain_params}"

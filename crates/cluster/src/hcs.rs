@@ -75,14 +75,18 @@ pub struct HcsParams {
     /// connected again. Off by default: measured on 4 tools x 10 simulated seeds it rescues as many
     /// links as it splits into two bodies (which the joint stage then joins by a spurious joint).
     pub recluster_noise: bool,
-    /// Discard a cluster in which no feature clearly moved (none travelled more than
-    /// [`articulate_graph::STATIC_MOVING_MULTIPLE`] graph tolerances from its frame-0 position)
-    /// while most did not stay still either ([`crate::cluster_graph`] only): on. Such a cluster is
-    /// table features dragged a pixel or two by a shadow or an edge passing over them, which keep
-    /// their distances within the tolerance only because they hardly moved; a motion that small
-    /// cannot tell a body from the background. A cluster most of whose features stayed still is
-    /// the background and is kept (the rigid cleanup may give it features that moved a little
-    /// more than the tolerance).
+    /// Discard a cluster most of whose features did not clearly move (fewer than half travelled
+    /// more than [`articulate_graph::STATIC_MOVING_MULTIPLE`] graph tolerances from their frame-0
+    /// positions), while most did not stay still either, unless it holds a rigid core (the
+    /// minimum body size of features carried by their own fitted motion within the typical range
+    /// of a rigid pair, [`articulate_graph::Tolerance::rigid_pair_range_px`])
+    /// ([`crate::cluster_graph`] only): on. Such a cluster is table features dragged a pixel or
+    /// two by a shadow or an edge passing over them, which keep their distances within the
+    /// tolerance only because they hardly moved. A real body that moved little is rigid at the
+    /// tracks' precision and stays (a slowly turning head in Hopkins 155). Until session 6 a
+    /// single feature past the bar kept a cluster, and a cluster without one went whatever its
+    /// rigidity. A cluster most of whose features stayed still is the background and is kept
+    /// (the rigid cleanup may give it features that moved a little more than the tolerance).
     pub drop_drifting: bool,
     /// Make every cluster rigid in fact, not only in its pairwise distances
     /// ([`crate::cluster_graph`] only): remove members the cluster's least-squares rigid motion

@@ -269,6 +269,8 @@ pub fn cluster_graph(graph: DistanceGraph, params: &HcsParams) -> Result<BodySet
     }
     if params.drop_drifting {
         let tol = graph.tolerance.tolerance_px;
+        let core_px = graph.tolerance.rigid_pair_range_px(graph.frames);
+        let min_size = params.min_body_features as usize;
         let motion: Vec<Motion> = articulate_graph::motions(&graph.features, tol);
         let (kept, drifting): (Vec<_>, Vec<_>) =
             std::mem::take(&mut c.clusters).into_iter().partition(|cl| {
@@ -276,7 +278,13 @@ pub fn cluster_graph(graph: DistanceGraph, params: &HcsParams) -> Result<BodySet
                     .iter()
                     .filter(|&&v| motion[v as usize] == Motion::Static)
                     .count();
-                cl.iter().any(|&v| motion[v as usize] == Motion::Moving) || 2 * still > cl.len()
+                let moving = cl
+                    .iter()
+                    .filter(|&&v| motion[v as usize] == Motion::Moving)
+                    .count();
+                2 * moving >= cl.len()
+                    || 2 * still > cl.len()
+                    || rigid::has_rigid_core(&graph.features, cl, core_px, min_size)
             });
         c.clusters = kept;
         c.noise.extend(drifting.into_iter().flatten());
@@ -360,6 +368,11 @@ mod tests {
         let mut g = graph(features.len() as u32, edges);
         g.frames = frames as u32;
         g.features = features;
+        // A derived tolerance: a rigid pair's typical range is a third of it (0.33 px), and the
+        // dragged group stretches by 1 px.
+        g.tolerance.method = "derived".into();
+        g.tolerance.neighbour_range_px = 1.0 / 3.0;
+        g.tolerance.jitter_px = 0.0;
         let params = HcsParams {
             rigid_cleanup: false,
             recover_peeled: false,
@@ -371,9 +384,15 @@ mod tests {
         assert_eq!(set.noise, (7..12).collect::<Vec<u32>>());
         let keep_all = HcsParams {
             drop_drifting: false,
-            ..params
+            ..params.clone()
         };
-        assert_eq!(cluster_graph(g, &keep_all).unwrap().bodies.len(), 3);
+        assert_eq!(cluster_graph(g.clone(), &keep_all).unwrap().bodies.len(), 3);
+        // A body that moved as little but rigidly (all five by 2 tolerances) is kept.
+        let mut rigid = g;
+        for i in 0..5u32 {
+            rigid.features[7 + i as usize] = moved(7 + i, 5.0 * i as f32, 2.0);
+        }
+        assert_eq!(cluster_graph(rigid, &params).unwrap().bodies.len(), 3);
     }
 
     #[test]

@@ -71,6 +71,25 @@ fn make_rigid(
     }
 }
 
+/// Whether `members` hold a rigid core: `min_size` of them that their own fitted motion carries
+/// within `core_px` in every frame (strays removed one at a time, as [`rigid_cleanup`] does).
+pub(crate) fn has_rigid_core(
+    features: &[FeatureTrack],
+    members: &[u32],
+    core_px: f32,
+    min_size: usize,
+) -> bool {
+    let mut core = members.to_vec();
+    make_rigid(
+        features,
+        &mut core,
+        core_px as f64,
+        min_size.max(2),
+        &mut Vec::new(),
+    )
+    .is_some()
+}
+
 /// Remove from each cluster the members its rigid motion does not carry within `tolerance_px`,
 /// drop clusters left smaller than `min_size`, then give every removed or noise feature to the
 /// body that carries it best within the tolerance. Clusters stay sorted, largest first (ties by

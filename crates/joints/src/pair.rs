@@ -163,14 +163,17 @@ pub(crate) fn analyze(
     let mut bic = bic_scores(&rss, &k, n_obs, sigma2, params.penalty);
     bic.revolute += prior_penalty;
     let sigma = sigma2.sqrt();
-    let straight_arc = {
+    let (straight_arc, sagitta) = {
         let b_centre = add(cb, o);
         let reach = norm2(sub(pivot_img, b_centre)).sqrt().max(1e-9);
-        straight_arc(
-            relative_motion_px,
-            reach,
-            range_of(&rho) * inertia_b.sqrt(),
-            sigma,
+        (
+            straight_arc(
+                relative_motion_px,
+                reach,
+                range_of(&rho) * inertia_b.sqrt(),
+                sigma,
+            ),
+            relative_motion_px * relative_motion_px / (8.0 * reach),
         )
     };
     let Decision {
@@ -178,7 +181,10 @@ pub(crate) fn analyze(
         confidence,
         bic_margin,
         posterior,
-    } = decide(&bic, straight_arc.is_some());
+    } = decide(
+        &bic,
+        straight_arc.is_some() || far_pivot(prior_penalty, sagitta, sigma),
+    );
     let points = ((na + nb) * frames) as f64;
     let rms = rss.map(|r| (r / points).sqrt());
 
@@ -288,6 +294,24 @@ pub(crate) fn bic_scores(
 /// times the RMS radius `r` of what the joint connects.
 pub(crate) fn pivot_prior(pivot: P2, centre: P2, radius: f64, scale: f64) -> f64 {
     norm2(sub(pivot, centre)) / (scale * radius).powi(2)
+}
+
+/// The far-pivot rule, the straight-arc rule's companion: a revolute joint whose arc is straight
+/// at the noise level (sagitta below σ) and whose pivot lies farther from the pair's centroid
+/// than the pivot prior's standard deviation (`pivot_prior_scale` × the pair's RMS radius; the
+/// prior's term `prior_penalty` above 1) is set aside, however much the bodies turned. A hinge
+/// lies on or near what it joins; a slide's persistent tracking bias (a fraction of a degree of
+/// relative rotation between two bodies that only translate against each other) is fitted by a
+/// "hinge" thousands of pixels away, with a turn above the straight-arc rule's 3σ but no
+/// curvature to see. The BIC alone takes that bias for evidence: it counts every frame of every
+/// feature as an independent observation, and the prior's soft penalty does not offset it (toy
+/// seed 24 with appearance monitoring: pivot 2900 px away, sagitta 0.03 px against σ 0.11,
+/// revolute ahead by 588 before the prior's 233). A far hinge whose arc is curved enough to see
+/// stays a hinge (`crates/joints/tests/joints.rs`: a 600-px radius). Only for a pair of bodies,
+/// whose features span both parts; a single point's path (the `motion` module, the Sturm logs)
+/// keeps the straight-arc rule alone.
+pub(crate) fn far_pivot(prior_penalty: f64, sagitta: f64, sigma: f64) -> bool {
+    prior_penalty > 1.0 && sagitta < sigma
 }
 
 /// The straight-arc rule: a revolute joint whose arc is a straight line at the noise level is a

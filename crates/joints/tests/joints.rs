@@ -290,6 +290,39 @@ fn prismatic_is_not_a_large_radius_revolute() {
     );
 }
 
+/// A slide whose tracks carry a persistent relative rotation bias (the sliding body's fitted
+/// rotation drifts by 0.7° over a 25-px slide, as a body whose outline features straddle its edge
+/// can) is not a hinge: the turn moves the body's ends by more than 3σ, but the arc is straight at
+/// the noise level and the pivot that would fit it lies some 2000 px away, far beyond the pivot
+/// prior's scale (the far-pivot rule). Without the rule the BIC reports that hinge. (With an exact
+/// synthetic bias the BIC then prefers "free" to "prismatic"; the toy's real biases, smaller and
+/// noisier, give the slide.)
+#[test]
+fn a_slide_with_a_persistent_rotation_bias_is_not_a_far_hinge() {
+    let frames = 60;
+    let a = still(grid(100.0, 200.0, 12, 4, 8.0), frames, true);
+    let pts = grid(110.0, 240.0, 16, 3, 8.0);
+    let c = {
+        let n = pts.len() as f64;
+        let s = pts
+            .iter()
+            .fold([0.0, 0.0], |s, p| [s[0] + p[0], s[1] + p[1]]);
+        [s[0] / n, s[1] / n]
+    };
+    let poses = (0..frames)
+        .map(|t| {
+            let s = progress(t, frames);
+            Pose::rotation_about(c, 0.7f64.to_radians() * s)
+                .then(&Pose::translation([25.0 * s, 0.0]))
+                .then(&push(t, frames))
+        })
+        .collect();
+    let b = SynthBody::new(pts, poses);
+    let j = run(&[a, b], 0.1, 11);
+    assert_ne!(j.pairs[0].relation, Relation::Revolute, "{:#?}", j.pairs[0]);
+    assert!(j.joints.iter().all(|j| j.kind != JointKind::Revolute));
+}
+
 #[test]
 fn noise_robustness() {
     let pivot = [320.0, 240.0];

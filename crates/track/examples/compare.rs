@@ -101,7 +101,7 @@ fn pool(threads: usize) -> Res<rayon::ThreadPool> {
 /// The tracker's parameters: `default`, or `opencv` (the work OpenCV's calcOpticalFlowPyrLK does:
 /// no forward-backward check, no rigid refinement; the residual and correlation tests stay, they
 /// cost one pass over the window), `nofb`, `norigid`, `nonoise` (the correlation test without its
-/// noise correction), `monitor` (the default plus appearance monitoring at 0.7,
+/// noise correction), `nomonitor` (the default without appearance monitoring,
 /// `TrackerParams::min_appearance_correlation`).
 fn config(name: &str) -> Res<TrackerParams> {
     let d = TrackerParams::default();
@@ -110,6 +110,7 @@ fn config(name: &str) -> Res<TrackerParams> {
         "opencv" => TrackerParams {
             fb_threshold: None,
             rotation_refinement: false,
+            min_appearance_correlation: None,
             ..d
         },
         "nofb" => TrackerParams {
@@ -124,13 +125,13 @@ fn config(name: &str) -> Res<TrackerParams> {
             noise_sigma: Some(0.0),
             ..d
         },
-        "monitor" => TrackerParams {
-            min_appearance_correlation: Some(0.7),
+        "nomonitor" => TrackerParams {
+            min_appearance_correlation: None,
             ..d
         },
         _ => {
             return Err(format!(
-                "unknown --config {name:?} (default, opencv, nofb, norigid, nonoise, monitor)"
+                "unknown --config {name:?} (default, opencv, nofb, norigid, nonoise, nomonitor)"
             ))
         }
     })

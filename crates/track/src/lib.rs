@@ -182,13 +182,12 @@ pub struct TrackerParams {
     pub min_correlation: f32,
     /// Least correlation of a feature's centre (`9 x 9` pixels, turned by the rotation the rigid
     /// refinement measured) with its appearance at detection, corrected for the frames' noise as
-    /// `min_correlation`, once it has moved: `None` (off, the default); `Some(0.7)` is the value
-    /// measured below. It is also off without `rotation_refinement`, which measures the turn.
-    /// Below it the feature is [`Status::Diverged`]: something else now lies under its point,
-    /// typically a moving outline that covered it a pixel per frame, which the frame-to-frame
-    /// tests cannot see (see the `monitor` module). Off by default because, with it, the toy's
-    /// structure gets worse (27 -> 24 of 30, `docs/results.md`, session 6). The tracks are
-    /// cleaner, and the joint stage then takes a slide's persistent 0.5° bias for a hinge.
+    /// `min_correlation`, once it has moved: `Some(0.7)`; `None` turns the test off (it is also
+    /// off without `rotation_refinement`, which measures the turn). Below it the feature is
+    /// [`Status::Diverged`]: something else now lies under its point, typically a moving outline
+    /// that covered it a pixel per frame, which the frame-to-frame tests cannot see (see the
+    /// `monitor` module; on the simulated scissors no point is then tracked while hidden,
+    /// `docs/benchmarks.md`).
     pub min_appearance_correlation: Option<f32>,
     /// Standard deviation of the frames' pixel noise, grey levels, for the correlation's noise
     /// correction: `None` (the default) estimates it from the first frame (Immerkær's operator,
@@ -238,7 +237,7 @@ impl Default for TrackerParams {
             min_eig_threshold: 1e-4,
             max_residual: 20.0,
             min_correlation: 0.8,
-            min_appearance_correlation: None,
+            min_appearance_correlation: Some(0.7),
             noise_sigma: None,
             fb_threshold: Some(1.0),
             illumination: true,

@@ -15,8 +15,8 @@
 //!
 //! Measured offline on two simulated toy trials (seeds 1 and 17; `docs/results.md`, session 6).
 //! Of the features that moved and ended within 1 px of the truth, none fell below 0.7 in any frame
-//! (the least was 0.77). Of those more than 3 px off, 58–68 % did. Off by default
-//! ([`crate::TrackerParams::min_appearance_correlation`]).
+//! (the least was 0.77). Of those more than 3 px off, 58–68 % did
+//! ([`crate::TrackerParams::min_appearance_correlation`], 0.7 by default).
 
 use crate::lk::bilinear_noise_factor;
 use crate::pyramid::Level;

@@ -1,5 +1,5 @@
-//! Appearance monitoring (`TrackerParams::min_appearance_correlation`) against the simulator's
-//! ground truth: on a simulated push it loses points that ended far from their surface, and keeps
+//! Appearance monitoring (`TrackerParams::min_appearance_correlation`, on by default) against the
+//! simulator's ground truth: on a simulated push it loses points that ended far from their surface, and keeps
 //! nearly all that ended on it.
 
 use articulate_sim::{Scene, SceneSpec};
@@ -39,15 +39,16 @@ fn monitoring_loses_points_far_from_their_surface_and_keeps_those_on_it() {
             .map(GrayImage::from_rgb8)
             .collect();
         let truth = scene.truth();
-        let plain = end_errors(&frames, &truth, TrackerParams::default());
-        let monitored = end_errors(
+        let plain = end_errors(
             &frames,
             &truth,
             TrackerParams {
-                min_appearance_correlation: Some(0.7),
+                min_appearance_correlation: None,
                 ..TrackerParams::default()
             },
         );
+        // The default monitors.
+        let monitored = end_errors(&frames, &truth, TrackerParams::default());
         let count = |v: &[f64], f: &dyn Fn(f64) -> bool| v.iter().filter(|&&e| f(e)).count();
         let (good_p, good_m) = (
             count(&plain, &|e| e <= 1.0),

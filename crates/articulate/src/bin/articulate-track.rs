@@ -38,16 +38,15 @@ fn track_into<W: Write>(
     Ok((stream.finish().map_err(problem)?, summary, focus))
 }
 
-/// `--monitor`'s least correlation with the detection appearance (measured in docs/benchmarks.md).
-const MONITOR_MIN_CORRELATION: f32 = 0.7;
-
 fn run(args: Args) -> Result<(), CliError> {
     let mut params = TrackerParams {
         max_features: args.max_features,
         redetect: args.redetect,
-        min_appearance_correlation: args.monitor.then_some(MONITOR_MIN_CORRELATION),
         ..TrackerParams::default()
     };
+    if args.no_monitor {
+        params.min_appearance_correlation = None;
+    }
     // A stream on stdin can be read once only.
     let inputs = cli::Inputs(args.frames.clone());
     params.focus.enabled = !args.no_focus && !inputs.is_stdin();
