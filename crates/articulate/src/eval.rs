@@ -83,6 +83,26 @@ pub fn expand_families(names: &[String]) -> Result<Vec<String>, CliError> {
     Ok(out)
 }
 
+/// Learn a model from simulated frames: the pipeline on their grey versions, `source` naming them.
+pub fn learn_frames(
+    frames: &[image::RgbImage],
+    source: &str,
+    spec: &SceneSpec,
+    params: &PipelineParams,
+) -> Result<pipeline::PipelineOutput, CliError> {
+    let open = || Ok(frames.iter().map(|f| Ok(GrayImage::from_rgb8(f))));
+    pipeline::run(open, source, spec.width, spec.height, params, None)
+}
+
+/// The score of a learned scene against the simulator's truth.
+pub fn score_output(
+    out: &pipeline::PipelineOutput,
+    truth: &articulate_sim::GroundTruth,
+) -> Result<TrialScore, CliError> {
+    let model = serde_json::to_value(&out.model).map_err(CliError::input)?;
+    Ok(score_model(&model, &body_tracks(&out.joints), truth))
+}
+
 /// Run one trial: simulate, learn, score, and optionally do the task. `object` is one of the
 /// paper's objects or a scene family ([`scene_spec`]).
 pub fn trial(
@@ -96,25 +116,13 @@ pub fn trial(
     let mut scene = Scene::new(&spec, seed).map_err(CliError::input)?;
     let frames = scene.explore().map_err(CliError::input)?;
     let truth = scene.truth();
-    let learn = |frames: &[image::RgbImage]| {
-        let open = || Ok(frames.iter().map(|f| Ok(GrayImage::from_rgb8(f))));
-        pipeline::run(
-            open,
-            &format!("sim:{object}:{seed}"),
-            spec.width,
-            spec.height,
-            params,
-            None,
-        )
-    };
+    let source = format!("sim:{object}:{seed}");
+    let learn = |frames: &[image::RgbImage]| learn_frames(frames, &source, &spec, params);
     // The first recordings of several: what the first pushes alone let the pipeline conclude.
     let mut earlier_pushes = Vec::new();
     for &cut in push_starts(&spec).iter().skip(1) {
         earlier_pushes.push(match learn(&frames[..cut]) {
-            Ok(out) => {
-                let model = serde_json::to_value(&out.model).map_err(CliError::input)?;
-                Some(score_model(&model, &body_tracks(&out.joints), &truth))
-            }
+            Ok(out) => Some(score_output(&out, &truth)?),
             Err(_) => None,
         });
     }
@@ -137,8 +145,7 @@ pub fn trial(
             })
         }
     };
-    let model = serde_json::to_value(&out.model).map_err(CliError::input)?;
-    let score = score_model(&model, &body_tracks(&out.joints), &truth);
+    let score = score_output(&out, &truth)?;
     let task = match task {
         Some(target) if score.structure_correct => Some(
             match reach_angle(

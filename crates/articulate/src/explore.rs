@@ -18,13 +18,12 @@ use articulate_plan::explore::{
 };
 use articulate_plan::rigid_fit;
 use articulate_sim::Scene;
-use articulate_track::GrayImage;
 use serde::Serialize;
 
 use crate::cli::CliError;
-use crate::eval::{body_tracks, scene_spec, Trial};
-use crate::pipeline::{self, PipelineOutput, PipelineParams};
-use crate::score::score_model;
+use crate::eval::{learn_frames, scene_spec, score_output, Trial};
+use crate::pipeline::{PipelineOutput, PipelineParams};
+use crate::task::link_touched;
 
 /// How the next push is chosen.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
@@ -174,7 +173,7 @@ pub fn explore_inputs(
     (bodies, relations, unexplained)
 }
 
-/// The next push of `policy` (`round`: pushes chosen before this one).
+/// The next push of `policy` (`round`: pushes chosen before this one) on a learned scene.
 pub fn next_push(
     out: &PipelineOutput,
     policy: Policy,
@@ -182,9 +181,21 @@ pub fn next_push(
     params: &ExploreParams,
 ) -> Result<ExplorePush, articulate_plan::PlanError> {
     let (bodies, relations, unexplained) = explore_inputs(&out.joints, &out.model);
+    choose(&bodies, &relations, &unexplained, policy, round, params)
+}
+
+/// The push of `policy` given the chooser's inputs ([`explore_inputs`]).
+fn choose(
+    bodies: &[ExploreBody],
+    relations: &[ExploreRelation],
+    unexplained: &[Vec<[f64; 2]>],
+    policy: Policy,
+    round: usize,
+    params: &ExploreParams,
+) -> Result<ExplorePush, articulate_plan::PlanError> {
     match policy {
-        Policy::Adaptive => adaptive_push(&bodies, &relations, &unexplained, params),
-        Policy::Fixed => fixed_push(&bodies, &relations, round, params),
+        Policy::Adaptive => adaptive_push(bodies, relations, unexplained, params),
+        Policy::Fixed => fixed_push(bodies, relations, round, params),
     }
 }
 
@@ -204,15 +215,6 @@ pub fn run_explore_trials(
     )
 }
 
-/// The adaptive push among the bodies alone (unexplained features set aside).
-fn next_push_on_bodies(
-    out: &PipelineOutput,
-    params: &ExploreParams,
-) -> Result<ExplorePush, articulate_plan::PlanError> {
-    let (bodies, relations, _) = explore_inputs(&out.joints, &out.model);
-    adaptive_push(&bodies, &relations, &[], params)
-}
-
 /// One exploration trial: the scene's exploratory push, then `settings.pushes - 1` chosen pushes,
 /// the model learned and scored after each. The trial's `score` is the last model's, its
 /// `earlier_pushes` the scores after each earlier push, its `explored` the pushes chosen; its object is named
@@ -229,17 +231,10 @@ pub fn explore_trial(
     let mut scene = Scene::new(&spec, seed).map_err(CliError::input)?;
     let mut frames = scene.explore().map_err(CliError::input)?;
     let mut pipeline_s = 0.0;
+    let source = format!("sim:{object}:{seed}");
     let mut learn = |frames: &[image::RgbImage]| {
         let t = std::time::Instant::now();
-        let open = || Ok(frames.iter().map(|f| Ok(GrayImage::from_rgb8(f))));
-        let out = pipeline::run(
-            open,
-            &format!("sim:{object}:{seed}"),
-            spec.width,
-            spec.height,
-            params,
-            None,
-        );
+        let out = learn_frames(frames, &source, &spec, params);
         pipeline_s += t.elapsed().as_secs_f64();
         out
     };
@@ -255,10 +250,7 @@ pub fn explore_trial(
         let out = learn(&frames);
         let truth = scene.truth();
         let score = match &out {
-            Ok(o) => {
-                let model = serde_json::to_value(&o.model).map_err(CliError::input)?;
-                Some(score_model(&model, &body_tracks(&o.joints), &truth))
-            }
+            Ok(o) => Some(score_output(o, &truth)?),
             Err(_) => None,
         };
         scores.push(score);
@@ -270,7 +262,16 @@ pub fn explore_trial(
             stopped = true;
             continue;
         };
-        let push = match next_push(&out, settings.policy, round, &settings.params) {
+        let (bodies, relations, unexplained) = explore_inputs(&out.joints, &out.model);
+        let chosen = choose(
+            &bodies,
+            &relations,
+            &unexplained,
+            settings.policy,
+            round,
+            &settings.params,
+        );
+        let push = match chosen {
             Ok(p) => p,
             Err(_) => {
                 stopped = true;
@@ -279,24 +280,19 @@ pub fn explore_trial(
             }
         };
         let k = truth.frame_count - 1;
-        // The manipulator touches whichever link is under the contact (it has a radius: look
-        // nearby too).
-        let near = [[0.0, 0.0], [3.0, 0.0], [-3.0, 0.0], [0.0, 3.0], [0.0, -3.0]];
-        let link_at = |p: &ExplorePush| {
-            near.iter()
-                .find_map(|d| truth.link_under(k, p.contact[0] + d[0], p.contact[1] + d[1]))
-        };
         // Unexplained features off every link (the table dragged at an outline): push where the
         // model's evidence is least instead.
-        let (push, link) = match link_at(&push) {
+        let (push, link) = match link_touched(&truth, k, push.contact) {
             Some(l) => (push, Some(l)),
-            None if push.body.is_none() => match next_push_on_bodies(&out, &settings.params) {
-                Ok(p) => {
-                    let l = link_at(&p);
-                    (p, l)
+            None if push.body.is_none() => {
+                match adaptive_push(&bodies, &relations, &[], &settings.params) {
+                    Ok(p) => {
+                        let l = link_touched(&truth, k, p.contact);
+                        (p, l)
+                    }
+                    Err(_) => (push, None),
                 }
-                Err(_) => (push, None),
-            },
+            }
             None => (push, None),
         };
         let Some(link) = link else {

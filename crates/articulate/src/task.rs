@@ -251,6 +251,15 @@ pub fn plan_from_learned(
     .map_err(CliError::input)
 }
 
+/// The link the manipulator touches at `contact` in frame `k`: the one under it, or, since the
+/// fingertip has a radius and a contact on a feature at the link's outline may fall just off it,
+/// one within 3 px.
+pub fn link_touched(truth: &GroundTruth, k: usize, contact: [f64; 2]) -> Option<usize> {
+    let near = [[0.0, 0.0], [3.0, 0.0], [-3.0, 0.0], [0.0, 3.0], [0.0, -3.0]];
+    near.iter()
+        .find_map(|d| truth.link_under(k, contact[0] + d[0], contact[1] + d[1]))
+}
+
 /// Run the closed loop on `scene`, which has just recorded the exploration the model was learned
 /// from.
 pub fn reach_angle(
@@ -296,13 +305,8 @@ pub fn reach_angle(
         // The manipulator touches whichever link is under the contact point.
         let truth = scene.truth();
         let k = truth.frame_count - 1;
-        // (The fingertip itself may be resting there: look under it.) A contact on a feature at the
-        // link's outline may fall just off it; the fingertip has a radius, so look nearby too.
-        let near = [[0.0, 0.0], [3.0, 0.0], [-3.0, 0.0], [0.0, 3.0], [0.0, -3.0]];
-        let Some(link) = near
-            .iter()
-            .find_map(|d| truth.link_under(k, push.contact[0] + d[0], push.contact[1] + d[1]))
-        else {
+        // (The fingertip itself may be resting there: look under it.)
+        let Some(link) = link_touched(&truth, k, push.contact) else {
             reason = Some("the planned contact point is not on a link".into());
             break;
         };

@@ -324,6 +324,27 @@ mod tests {
         e
     }
 
+    /// [`recover_bodies`] of `candidate`, which is all the noise, beside `clusters`: the clusters
+    /// and the noise after it.
+    fn recover(
+        features: &[FeatureTrack],
+        edges: &[[u32; 2]],
+        rule: &RecoverRule,
+        mut clusters: Vec<Vec<u32>>,
+        candidate: Vec<u32>,
+    ) -> (Vec<Vec<u32>>, Vec<u32>) {
+        let mut noise = candidate.clone();
+        recover_bodies(
+            features,
+            edges,
+            rule,
+            vec![candidate],
+            &mut clusters,
+            &mut noise,
+        );
+        (clusters, noise)
+    }
+
     const RULE: RecoverRule = RecoverRule {
         tolerance_px: 1.0,
         rigid_px: 1.0,
@@ -339,29 +360,16 @@ mod tests {
         let mut edges = clique(&a);
         edges.extend(clique(&b));
         // HCS left B as noise: it comes back as a body.
-        let mut clusters = vec![a.clone()];
-        let mut noise = b.clone();
-        recover_bodies(
-            &features,
-            &edges,
-            &RULE,
-            vec![b.clone()],
-            &mut clusters,
-            &mut noise,
-        );
+        let (clusters, noise) = recover(&features, &edges, &RULE, vec![a.clone()], b.clone());
         assert_eq!(clusters, vec![a.clone(), b.clone()]);
         assert!(noise.is_empty());
         // A group that A's motion carries is a fragment of A, not a body.
-        let mut clusters = vec![(0..4).collect::<Vec<u32>>()];
-        let mut noise: Vec<u32> = (4..8).collect();
-        let fragment = noise.clone();
-        recover_bodies(
+        let (clusters, noise) = recover(
             &features,
             &edges,
             &RULE,
-            vec![fragment],
-            &mut clusters,
-            &mut noise,
+            vec![(0..4).collect()],
+            (4..8).collect(),
         );
         assert_eq!(clusters.len(), 1);
         assert_eq!(noise, (4..8).collect::<Vec<u32>>());
@@ -372,16 +380,7 @@ mod tests {
                 attached.push([v, u]);
             }
         }
-        let mut clusters = vec![a.clone()];
-        let mut noise = b.clone();
-        recover_bodies(
-            &features,
-            &attached,
-            &RULE,
-            vec![b.clone()],
-            &mut clusters,
-            &mut noise,
-        );
+        let (clusters, noise) = recover(&features, &attached, &RULE, vec![a.clone()], b.clone());
         assert_eq!(clusters, vec![a]);
         assert_eq!(noise, b);
     }
@@ -401,16 +400,7 @@ mod tests {
                 edges.push([v, u]);
             }
         }
-        let mut clusters = vec![body.clone()];
-        let mut noise = rest.clone();
-        recover_bodies(
-            &features,
-            &edges,
-            &RULE,
-            vec![rest.clone()],
-            &mut clusters,
-            &mut noise,
-        );
+        let (clusters, noise) = recover(&features, &edges, &RULE, vec![body.clone()], rest.clone());
         assert_eq!(clusters, vec![body, rest]);
         assert!(noise.is_empty());
     }
@@ -434,29 +424,11 @@ mod tests {
             rigid_px: 0.3,
             ..RULE
         };
-        let mut clusters = vec![a.clone()];
-        let mut noise = b.clone();
-        recover_bodies(
-            &features,
-            &edges,
-            &strict,
-            vec![b.clone()],
-            &mut clusters,
-            &mut noise,
-        );
+        let (clusters, noise) = recover(&features, &edges, &strict, vec![a.clone()], b.clone());
         assert_eq!(clusters, vec![a.clone()]);
         assert_eq!(noise, b);
         // At the tolerance it would be a body.
-        let mut clusters = vec![a.clone()];
-        let mut noise = b.clone();
-        recover_bodies(
-            &features,
-            &edges,
-            &RULE,
-            vec![b.clone()],
-            &mut clusters,
-            &mut noise,
-        );
+        let (clusters, _) = recover(&features, &edges, &RULE, vec![a.clone()], b.clone());
         assert_eq!(clusters.len(), 2);
     }
 }

@@ -363,6 +363,13 @@ impl TrackerParams {
         serde_json::to_string(self).unwrap_or_default()
     }
 
+    /// The least appearance correlation when monitoring applies (it needs the rigid refinement's
+    /// turn).
+    fn monitoring(&self) -> Option<f32> {
+        self.min_appearance_correlation
+            .filter(|_| self.rotation_refinement)
+    }
+
     fn lk_config(&self) -> LkConfig {
         LkConfig {
             max_iterations: self.max_iterations,
@@ -540,11 +547,10 @@ pub struct Tracker {
     next: Pyramid,
     ids: Vec<u32>,
     pos: Vec<[f32; 2]>,
-    /// Each alive feature's appearance at detection (`None` at the image's edge: not monitored).
+    /// Each alive feature's appearance at detection (`None` at the image's edge, or when
+    /// monitoring is off: not monitored).
     refs: Vec<Option<monitor::Reference>>,
     results: Vec<(Status, [f32; 2])>,
-    /// Each feature's turn in the last frame (radians), from the rigid refinement.
-    turns: Vec<f32>,
     sorted: Vec<(Status, [f32; 2], f32)>,
     order: Vec<u32>,
     next_id: u32,
@@ -768,7 +774,6 @@ impl Tracker {
             ids: Vec::new(),
             pos: Vec::new(),
             refs: Vec::new(),
-            turns: Vec::new(),
             results: Vec::new(),
             sorted: Vec::new(),
             order: Vec::new(),
@@ -817,7 +822,7 @@ impl Tracker {
                 .push(TrackPoint::tracked(t.next_id, p[0], p[1]));
             t.ids.push(t.next_id);
             t.pos.push(p);
-            t.refs.push(monitor::reference(&t.prev.levels[0], p));
+            t.refs.push(t.reference(&t.prev.levels[0], p));
             t.next_id += 1;
         }
         let t2 = Instant::now();
@@ -898,11 +903,11 @@ impl Tracker {
         self.results.clear();
         self.results
             .resize(self.pos.len(), (Status::Tracked, [0.0; 2]));
-        self.turns.clear();
-        self.turns.resize(self.pos.len(), 0.0);
         for (&i, &(status, pos, turn)) in self.order.iter().zip(&self.sorted) {
             self.results[i as usize] = (status, pos);
-            self.turns[i as usize] = turn;
+            if let Some(r) = &mut self.refs[i as usize] {
+                r.turn += turn;
+            }
         }
         let t2 = Instant::now();
         timings.track = t2 - t1;
@@ -911,19 +916,13 @@ impl Tracker {
         self.params.region.mark_masked(&mut self.results);
 
         // A feature whose centre no longer looks as at its detection is lost (`monitor`).
-        if let (Some(min), true) = (
-            self.params.min_appearance_correlation,
-            self.params.rotation_refinement,
-        ) {
+        if let Some(min) = self.params.monitoring() {
             let level = &self.next.levels[0];
-            for ((res, turn), r) in self.results.iter_mut().zip(&self.turns).zip(&mut self.refs) {
-                let Some(r) = r else { continue };
-                if res.0 != Status::Tracked {
-                    continue;
-                }
-                r.turn += turn;
-                if !monitor::still_matches(level, res.1, r, self.lk.noise_var, min) {
-                    res.0 = Status::Diverged;
+            for (res, r) in self.results.iter_mut().zip(&self.refs) {
+                if let (Status::Tracked, Some(r)) = (res.0, r) {
+                    if !monitor::still_matches(level, res.1, r, self.lk.noise_var, min) {
+                        res.0 = Status::Diverged;
+                    }
                 }
             }
         }
@@ -1015,10 +1014,17 @@ impl Tracker {
                 .push(TrackPoint::tracked(self.next_id, p[0], p[1]));
             self.ids.push(self.next_id);
             self.pos.push(p);
-            self.refs.push(monitor::reference(&self.next.levels[0], p));
+            self.refs.push(self.reference(&self.next.levels[0], p));
             self.next_id += 1;
         }
         n
+    }
+
+    /// The appearance reference of a feature found at `p` in `level`, when monitoring is on.
+    fn reference(&self, level: &pyramid::Level, p: [f32; 2]) -> Option<monitor::Reference> {
+        self.params
+            .monitoring()
+            .and_then(|_| monitor::reference(level, p))
     }
 
     /// The record of the last frame (frame 0 right after [`Tracker::new`]).
