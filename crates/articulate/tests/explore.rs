@@ -1,11 +1,11 @@
 //! Exploration (issue 6, `articulate eval --explore`): the pushes chosen from a learned model act on
 //! the object where the model says, against the simulator's ground truth.
 
+use articulate::eval::learn_frames;
 use articulate::explore::{explore_trial, next_push, ExploreSettings, Policy};
-use articulate::pipeline::{self, PipelineParams};
+use articulate::pipeline::PipelineParams;
 use articulate_plan::explore::ExploreParams;
 use articulate_sim::{Scene, SceneSpec};
-use articulate_track::GrayImage;
 
 /// On the wooden toy after its exploratory push (a model that is right there, seed 0), both
 /// policies choose a push whose contact lies on a link of the toy, on the link of the body they
@@ -16,15 +16,7 @@ fn chosen_pushes_touch_the_link_of_the_body_they_name_and_move_it() {
     for policy in [Policy::Adaptive, Policy::Fixed] {
         let mut scene = Scene::new(&spec, 0).unwrap();
         let frames = scene.explore().unwrap();
-        let out = pipeline::run(
-            || Ok(frames.iter().map(|f| Ok(GrayImage::from_rgb8(f)))),
-            "sim:toy:0",
-            spec.width,
-            spec.height,
-            &PipelineParams::default(),
-            None,
-        )
-        .unwrap();
+        let out = learn_frames(&frames, "sim:toy:0", &spec, &PipelineParams::default()).unwrap();
         let push = next_push(&out, policy, 0, &ExploreParams::default()).unwrap();
         let truth = scene.truth();
         let k = truth.frame_count - 1;
