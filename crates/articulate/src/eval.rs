@@ -150,6 +150,7 @@ pub fn trial(
         Some(target) if score.structure_correct => Some(
             match reach_angle(
                 &mut scene,
+                &frames[0],
                 &out.joints,
                 &out.model,
                 target,
@@ -507,13 +508,15 @@ pub struct TaskRow {
     pub trials: usize,
     /// Trials in which the task ran (the structure was right).
     pub task_run: usize,
+    /// Tasks that stopped with an error or whose end the truth cannot score (no final angle).
+    pub failed: usize,
     /// Tasks whose true final angle is within `tolerance_deg` of the target.
     pub within_tolerance: usize,
     /// The same, percent of the trials.
     pub within_tolerance_pct: f64,
     /// The tolerance, degrees.
     pub tolerance_deg: f64,
-    /// Final true angle errors, degrees.
+    /// Final true angle errors of the tasks that were not `failed`, degrees.
     pub final_error_deg: Option<MedianP95>,
     /// Median number of pushes.
     pub pushes_median: f64,
@@ -536,6 +539,7 @@ pub fn task_rows(trials: &[Trial], tolerance_deg: f64) -> Vec<TaskRow> {
                 object: o.to_string(),
                 trials: ts.len(),
                 task_run: tasks.len(),
+                failed: tasks.len() - errs.len(),
                 within_tolerance: ok,
                 within_tolerance_pct: 100.0 * ok as f64 / ts.len().max(1) as f64,
                 tolerance_deg,
@@ -548,13 +552,14 @@ pub fn task_rows(trials: &[Trial], tolerance_deg: f64) -> Vec<TaskRow> {
 
 /// Markdown table of the closed-loop task per object.
 pub fn task_table(trials: &[Trial], tolerance_deg: f64) -> String {
-    let mut s = format!("| object | trials | task run | within {tolerance_deg}° of target (true angle) | final error median / p95 (°) | pushes median |\n|---|---|---|---|---|---|\n");
+    let mut s = format!("| object | trials | task run | failed (no final angle) | within {tolerance_deg}° of target (true angle) | final error median / p95 (°) | pushes median |\n|---|---|---|---|---|---|---|\n");
     for r in task_rows(trials, tolerance_deg) {
         s += &format!(
-            "| {} | {} | {} | {} ({:.0}%) | {} | {:.0} |\n",
+            "| {} | {} | {} | {} | {} ({:.0}%) | {} | {:.0} |\n",
             r.object,
             r.trials,
             r.task_run,
+            r.failed,
             r.within_tolerance,
             r.within_tolerance_pct,
             fmt_median_p95(r.final_error_deg),

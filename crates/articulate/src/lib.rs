@@ -10,6 +10,7 @@ pub mod cli;
 pub mod eval;
 pub mod explore;
 pub mod hopkins;
+pub mod link_area;
 pub mod pipeline;
 pub mod render;
 #[cfg(feature = "rerun")]

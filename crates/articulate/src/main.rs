@@ -552,6 +552,7 @@ fn demo(
     // The task.
     let outcome = task::reach_angle(
         &mut scene,
+        &recording.frames[0],
         &out.joints,
         &out.model,
         angle.to_radians(),

@@ -7,13 +7,17 @@
 //! through the push frames, updates the bodies' poses from their tracked features, and stops when
 //! the measured angle is within tolerance, or reports why it cannot go on.
 
-use articulate_plan::{link_angle, plan_revolute, rigid_fit, rotate_about, PlanParams, Push};
+use articulate_plan::{
+    link_angle, plan_revolute, plan_revolute_shaped, rigid_fit, rotate_about, PlanParams, Push,
+    Rigid2,
+};
 use articulate_sim::{GroundTruth, Scene};
 use articulate_track::{GrayImage, Tracker, TrackerParams};
 use image::RgbImage;
 use serde::Serialize;
 
 use crate::cli::CliError;
+use crate::link_area::{link_areas, AreaParams};
 use articulate_joints::JointSet;
 use articulate_model::Model;
 
@@ -31,8 +35,14 @@ pub struct TaskParams {
     pub withdraw_frames: usize,
     /// Fewest tracked features per body to re-estimate its pose.
     pub min_features: usize,
+    /// A push stalled when the joint turned by less than this fraction of the commanded
+    /// rotation; the loop then pushes the other link (and gives up when both stall in turn).
+    pub stall_fraction: f64,
     /// Planner parameters.
     pub plan: PlanParams,
+    /// How the links' visible areas are found, for the angle between the links; `None` measures
+    /// the angle on the bodies' features alone.
+    pub area: Option<AreaParams>,
 }
 
 impl Default for TaskParams {
@@ -43,7 +53,9 @@ impl Default for TaskParams {
             frames_per_push: 12,
             withdraw_frames: 6,
             min_features: 1,
+            stall_fraction: 0.25,
             plan: PlanParams::default(),
+            area: Some(AreaParams::default()),
         }
     }
 }
@@ -70,6 +82,12 @@ pub struct TaskOutcome {
     /// Pushes whose effect could not be measured (the manipulator covered the pushed body), taken
     /// as commanded.
     pub open_loop_pushes: u32,
+    /// Pixels of the visible area found for the root and the pushed link at the end (0: the angle
+    /// on that link was measured on its features).
+    pub area_pixels: [u32; 2],
+    /// Whether the loop ended pushing the model's root-side link (a push of the other one moved
+    /// the object without turning the joint).
+    pub switched_link: bool,
     /// All frames of the task (for pictures).
     #[serde(skip)]
     pub frames: Vec<RgbImage>,
@@ -86,6 +104,8 @@ impl TaskOutcome {
             start_deg: f64::NAN,
             pushes: Vec::new(),
             open_loop_pushes: 0,
+            area_pixels: [0, 0],
+            switched_link: false,
             reached: false,
             reason: Some(reason),
             frames: Vec::new(),
@@ -200,6 +220,141 @@ pub struct JointState {
     pub pushed_points: Vec<[f64; 2]>,
     /// Pivot now.
     pub pivot: [f64; 2],
+    /// The root-side body features in the first frame, in the order of `root_points`.
+    pub root_points_first: Vec<[f64; 2]>,
+    /// The pushed body features in the first frame.
+    pub pushed_points_first: Vec<[f64; 2]>,
+}
+
+/// The links' areas found so far, in the first frame's coordinates: for each cell of
+/// [`AREA_CELL_PX`] pixels, in how many measurements it was found on the link.
+#[derive(Clone, Debug, Default)]
+pub struct AreaMemory {
+    root: std::collections::BTreeMap<(i32, i32), u32>,
+    pushed: std::collections::BTreeMap<(i32, i32), u32>,
+    /// Measurements so far.
+    rounds: u32,
+}
+
+/// Side of the cells the link areas are remembered in, pixels. Two measurements of one material
+/// point land in the same cell although the motions map it to different sub-pixel places.
+pub const AREA_CELL_PX: f64 = 2.0;
+
+impl AreaMemory {
+    /// Add the pixels `area` of `now`, mapped to the first frame by `now_from_first`'s inverse.
+    fn add(
+        cells: &mut std::collections::BTreeMap<(i32, i32), u32>,
+        area: &[[f64; 2]],
+        now_from_first: &Rigid2,
+    ) {
+        let back = now_from_first.inverse();
+        let mut seen = std::collections::BTreeSet::new();
+        for q in area {
+            let p = back.apply(*q);
+            seen.insert((
+                (p[0] / AREA_CELL_PX).floor() as i32,
+                (p[1] / AREA_CELL_PX).floor() as i32,
+            ));
+        }
+        for c in seen {
+            *cells.entry(c).or_insert(0) += 1;
+        }
+    }
+
+    /// The cells' centres in `now`, of the cells found in at least two measurements once there
+    /// were two (a plain surface over a plain board can match a wrong place once, by chance of
+    /// where the link was; the link's own area is found again after the next push).
+    fn shape(
+        &self,
+        cells: &std::collections::BTreeMap<(i32, i32), u32>,
+        now_from_first: &Rigid2,
+    ) -> Vec<[f64; 2]> {
+        let least = self.rounds.min(2);
+        cells
+            .iter()
+            .filter(|&(_, &n)| n >= least)
+            .map(|(&(x, y), _)| {
+                now_from_first.apply([
+                    (x as f64 + 0.5) * AREA_CELL_PX,
+                    (y as f64 + 0.5) * AREA_CELL_PX,
+                ])
+            })
+            .collect()
+    }
+}
+
+/// Points standing for each link's extent, for the angle between the links.
+pub struct LinkShapes {
+    /// The root link's: its visible area, or its features.
+    pub root: Vec<[f64; 2]>,
+    /// The pushed link's.
+    pub pushed: Vec<[f64; 2]>,
+    /// Area pixels found for (root, pushed); 0 where the features stand for the link.
+    pub area_pixels: [u32; 2],
+}
+
+/// Each link's visible area in `now` (see [`crate::link_area`]), found from the bodies' motions
+/// since `first`, the first frame of the interaction; a link whose area is too small to stand
+/// for it keeps its features. `*_first` and `*_now` are the bodies' features in the two frames,
+/// in the same order.
+pub fn link_shapes(
+    first: &RgbImage,
+    now: &RgbImage,
+    state: &JointState,
+    params: Option<&AreaParams>,
+    memory: &mut AreaMemory,
+) -> LinkShapes {
+    let features = LinkShapes {
+        root: state.root_points.clone(),
+        pushed: state.pushed_points.clone(),
+        area_pixels: [0, 0],
+    };
+    let Some(params) = params else {
+        return features;
+    };
+    let (Some(ma), Some(mb)) = (
+        robust_rigid_fit(&state.root_points_first, &state.root_points),
+        robust_rigid_fit(&state.pushed_points_first, &state.pushed_points),
+    ) else {
+        return features;
+    };
+    let p = state.pivot;
+    let reach = state
+        .root_points
+        .iter()
+        .chain(&state.pushed_points)
+        .map(|q| (q[0] - p[0]).hypot(q[1] - p[1]))
+        .fold(0.0f64, f64::max);
+    let mut areas = link_areas(
+        first,
+        now,
+        &[ma, mb],
+        p,
+        params.reach_factor * reach,
+        params,
+    );
+    let pushed_area = areas.pop().unwrap_or_default();
+    let root_area = areas.pop().unwrap_or_default();
+    memory.rounds += 1;
+    AreaMemory::add(&mut memory.root, &root_area, &ma);
+    AreaMemory::add(&mut memory.pushed, &pushed_area, &mb);
+    // Cells stand for AREA_CELL_PX² pixels each.
+    let least_cells = params.min_pixels as f64 / (AREA_CELL_PX * AREA_CELL_PX);
+    let pick = |area: Vec<[f64; 2]>, feats: Vec<[f64; 2]>| {
+        if area.len() as f64 >= least_cells {
+            let n = (area.len() as f64 * AREA_CELL_PX * AREA_CELL_PX) as u32;
+            (area, n)
+        } else {
+            (feats, 0)
+        }
+    };
+    let (root, na) = pick(memory.shape(&memory.root, &ma), features.root);
+    let (pushed, nb) = pick(memory.shape(&memory.pushed, &mb), features.pushed);
+    LinkShapes {
+        root,
+        pushed,
+        area_pixels: [na, nb],
+    }
 }
 
 /// Measure the joint state at the end of the learned scene.
@@ -226,11 +381,14 @@ pub fn joint_state(joints: &JointSet, model: &Model) -> Result<JointState, CliEr
     let a_now = body_points(joints, root, last);
     let b_now = body_points(joints, pushed, last);
     // The pivot moves with the root body: map it from frame 0 to now.
-    let fit = rigid_fit(&body_points(joints, root, 0), &a_now).map_err(CliError::input)?;
+    let a_first = body_points(joints, root, 0);
+    let fit = rigid_fit(&a_first, &a_now).map_err(CliError::input)?;
     Ok(JointState {
         pivot: fit.apply(pivot0),
         root_points: a_now,
         pushed_points: b_now,
+        root_points_first: a_first,
+        pushed_points_first: body_points(joints, pushed, 0),
     })
 }
 
@@ -261,20 +419,17 @@ pub fn link_touched(truth: &GroundTruth, k: usize, contact: [f64; 2]) -> Option<
 }
 
 /// Run the closed loop on `scene`, which has just recorded the exploration the model was learned
-/// from.
+/// from; `first_frame` is that exploration's first frame (the links' areas are found from their
+/// motion since).
 pub fn reach_angle(
     scene: &mut Scene,
+    first_frame: &RgbImage,
     joints: &JointSet,
     model: &Model,
     target_rad: f64,
     params: &TaskParams,
 ) -> Result<TaskOutcome, CliError> {
-    let JointState {
-        root_points: mut a_now,
-        pushed_points: mut b_now,
-        mut pivot,
-    } = joint_state(joints, model)?;
-    let start = link_angle(&a_now, &b_now, pivot).map_err(CliError::input)?;
+    let mut state = joint_state(joints, model)?;
     let mut pushes = Vec::new();
     let mut open_loop_pushes = 0u32;
     let mut reason = None;
@@ -284,13 +439,28 @@ pub fn reach_angle(
         .last()
         .cloned()
         .unwrap_or_else(|| scene.render_current());
+    let area = params.area.as_ref();
+    let mut memory = AreaMemory::default();
+    let mut shapes = link_shapes(first_frame, &last_frame, &state, area, &mut memory);
+    let start = link_angle(&shapes.root, &shapes.pushed, state.pivot).map_err(CliError::input)?;
     let track_params = TrackerParams {
         redetect: false,
         ..TrackerParams::default()
     };
     let mut reached = false;
+    // Whether the roles of the two links are exchanged (after a push that did not turn the joint).
+    let mut swapped = false;
+    let mut stalled_last = false;
     for _round in 0..params.max_rounds {
-        let push = match plan_revolute(&a_now, &b_now, pivot, target_rad, &params.plan) {
+        let push = match plan_revolute_shaped(
+            &state.root_points,
+            &state.pushed_points,
+            &shapes.root,
+            &shapes.pushed,
+            state.pivot,
+            target_rad,
+            &params.plan,
+        ) {
             Ok(p) => p,
             Err(e) => {
                 reason = Some(format!("planning failed: {e}"));
@@ -321,17 +491,30 @@ pub fn reach_angle(
             .map_err(CliError::input)?;
         pushes.push(push);
         // Track the two bodies' features through the push.
-        let starts: Vec<[f32; 2]> = a_now
+        let (a_now, b_now, pivot) = (&state.root_points, &state.pushed_points, state.pivot);
+        // Points the rigid prediction puts out of view are not tracked; they follow their body.
+        let (w, h) = (last_frame.width() as f32, last_frame.height() as f32);
+        let predicted: Vec<[f32; 2]> = a_now
             .iter()
-            .chain(&b_now)
+            .chain(b_now)
             .map(|p| [p[0] as f32, p[1] as f32])
             .collect();
+        let seeded: Vec<u32> = (0..predicted.len() as u32)
+            .filter(|&i| {
+                let p = predicted[i as usize];
+                p[0] >= 0.0 && p[1] >= 0.0 && p[0] <= w - 1.0 && p[1] <= h - 1.0
+            })
+            .collect();
+        let starts: Vec<[f32; 2]> = seeded.iter().map(|&i| predicted[i as usize]).collect();
         let mut tracker = Tracker::with_points(track_params.clone(), &gray(&last_frame), &starts)
             .map_err(CliError::input)?;
         for f in &new_frames {
             tracker.step(&gray(f)).map_err(CliError::input)?;
         }
-        let alive: std::collections::BTreeMap<u32, [f32; 2]> = tracker.alive().collect();
+        let alive: std::collections::BTreeMap<u32, [f32; 2]> = tracker
+            .alive()
+            .map(|(id, p)| (seeded[id as usize], p))
+            .collect();
         let na = a_now.len();
         let pairs = |pts: &[[f64; 2]], offset: usize| -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
             pts.iter()
@@ -345,7 +528,7 @@ pub fn reach_angle(
         };
         // The held body: a rigid fit from its surviving features (a translation from one, no
         // motion from none: it is held by friction and the joint).
-        let (sa, da) = pairs(&a_now, 0);
+        let (sa, da) = pairs(a_now, 0);
         let ta = match sa.len() {
             0 => articulate_plan::Rigid2 {
                 theta: 0.0,
@@ -362,7 +545,7 @@ pub fn reach_angle(
         };
         // The pushed body moves relative to the held one about the pivot only (the learned joint),
         // so each surviving feature measures the joint's rotation; the median resists outliers.
-        let (sb, db) = pairs(&b_now, na);
+        let (sb, db) = pairs(b_now, na);
         let new_pivot = ta.apply(pivot);
         let mut turns: Vec<f64> = sb
             .iter()
@@ -375,23 +558,25 @@ pub fn reach_angle(
                     - std::f64::consts::PI
             })
             .collect();
-        let turn = if turns.len() < params.min_features.min(b_now.len()) {
+        let commanded = pushes.last().map_or(0.0, |p: &Push| p.rotation);
+        let (turn, stalled) = if turns.len() < params.min_features.min(b_now.len()) {
             // The manipulator covered the whole pushed body: take the commanded rotation (open
             // loop for this push); the next push re-measures from freshly seeded features.
             open_loop_pushes += 1;
-            pushes.last().map_or(0.0, |p: &Push| p.rotation)
+            (commanded, false)
         } else {
             turns.sort_by(|x, y| x.total_cmp(y));
-            turns[turns.len() / 2]
+            let turn = turns[turns.len() / 2];
+            (turn, turn.abs() < params.stall_fraction * commanded.abs())
         };
         let a_new: Vec<[f64; 2]> = a_now.iter().map(|&p| ta.apply(p)).collect();
         let b_new: Vec<[f64; 2]> = b_now
             .iter()
             .map(|&p| rotate_about(ta.apply(p), new_pivot, turn))
             .collect();
-        a_now = a_new;
-        b_now = b_new;
-        pivot = new_pivot;
+        state.root_points = a_new;
+        state.pushed_points = b_new;
+        state.pivot = new_pivot;
         frames_all.extend(new_frames);
         // Every body point (also those the manipulator covered) is predicted by its body's rigid
         // motion and tracked afresh from the next clear frame.
@@ -400,6 +585,22 @@ pub fn reach_angle(
             last_frame = f.clone();
         }
         frames_all.extend(back);
+        if stalled {
+            // The push moved the object without turning the joint: that link is held by more
+            // than the joint (the object's heavy part, or a joint limit). Push the other side.
+            if stalled_last {
+                reason = Some(
+                    "the joint does not turn when either link is pushed (joint limit?)".into(),
+                );
+                break;
+            }
+            std::mem::swap(&mut state.root_points, &mut state.pushed_points);
+            std::mem::swap(&mut state.root_points_first, &mut state.pushed_points_first);
+            std::mem::swap(&mut memory.root, &mut memory.pushed);
+            swapped = !swapped;
+        }
+        stalled_last = stalled;
+        shapes = link_shapes(first_frame, &last_frame, &state, area, &mut memory);
     }
     if !reached && reason.is_none() {
         reason = Some(format!(
@@ -407,12 +608,13 @@ pub fn reach_angle(
             params.max_rounds
         ));
     }
-    let measured = link_angle(&a_now, &b_now, pivot).map_err(CliError::input)?;
+    let measured =
+        link_angle(&shapes.root, &shapes.pushed, state.pivot).map_err(CliError::input)?;
     let truth = scene.truth();
     // The true joint: the one whose links lie under the two bodies' features now.
     let k = truth.frame_count - 1;
-    let la = majority_link(&truth, k, &a_now);
-    let lb = majority_link(&truth, k, &b_now);
+    let la = majority_link(&truth, k, &state.root_points);
+    let lb = majority_link(&truth, k, &state.pushed_points);
     // The true angle: the same definition (principal axes about the pivot) on the links' whole
     // area; and the joint value (0 = closed for the simulator's tools).
     let joint = truth.joints.iter().position(|j| {
@@ -432,6 +634,8 @@ pub fn reach_angle(
         start_deg: start.to_degrees(),
         pushes,
         open_loop_pushes,
+        area_pixels: shapes.area_pixels,
+        switched_link: swapped,
         reached,
         reason: if reached { None } else { reason },
         frames: frames_all,

@@ -1,0 +1,458 @@
+//! Each link's visible area, from two frames of the interaction and the links' rigid motions
+//! between them.
+//!
+//! The features of a body cover only part of its link (the scissors' features sit on the rims of
+//! the finger rings, few on the plain blades), so an angle between the principal axes of two
+//! bodies' features is not the angle between the links: it is off by a constant per link, which
+//! the closed loop cannot correct. The link's plain area is seen, though, once the link has moved:
+//! a pixel of the link now shows what the link's material point showed in the first frame, at the
+//! place the body's motion maps it from, while the static scene (what was there in the first
+//! frame) and the other bodies' motions do not explain it.
+//!
+//! A pixel `q` of the current frame is given to body `b` when the patch around `q` matches the
+//! first frame's patch at `M_b⁻¹ q` to within the noise level, and the static explanation (the
+//! first frame at `q`) and every other body's are worse by a clear factor. The noise level is the
+//! data's: the median patch distance of the static background away from the object. Pixels the
+//! motion did not uncover (near the pivot of a small turn, or where the link lies over a surface of
+//! its own colour) stay unassigned, so the area is a part of the link's, weighted, like the link,
+//! towards its far end.
+//!
+//! ```
+//! use articulate::link_area::{link_areas, AreaParams};
+//! use articulate_plan::Rigid2;
+//! use image::{Rgb, RgbImage};
+//!
+//! // A dark bar on a light board turns by 0.5 rad about (20, 32).
+//! let bar = |theta: f64| {
+//!     RgbImage::from_fn(64, 64, |x, y| {
+//!         let (dx, dy) = (x as f64 - 20.0, y as f64 - 32.0);
+//!         let (s, c) = theta.sin_cos();
+//!         let (u, v) = (c * dx + s * dy, -s * dx + c * dy);
+//!         if (0.0..36.0).contains(&u) && v.abs() < 3.0 { Rgb([60, 60, 60]) } else { Rgb([220, 220, 220]) }
+//!     })
+//! };
+//! let turn = Rigid2::about([20.0, 32.0], 0.5);
+//! let areas = link_areas(&bar(0.0), &bar(0.5), &[turn], [20.0, 32.0], 40.0, &AreaParams::default());
+//! assert!(areas[0].len() > 60);
+//! ```
+
+use articulate_plan::Rigid2;
+use image::RgbImage;
+use serde::Serialize;
+
+/// Thresholds of the area test.
+#[derive(Clone, Debug, Serialize)]
+pub struct AreaParams {
+    /// Half-size of the compared patch: 1 compares 3×3 patches.
+    pub patch_radius: i32,
+    /// A body's motion explains a pixel when its patch distance is at most this many times the
+    /// static background's median (the noise and lighting drift between the two frames).
+    pub explain_factor: f64,
+    /// Every other explanation must be this many times worse than the acceptance bound.
+    pub separation: f64,
+    /// Fewest assigned pixels for the area to stand for a link.
+    pub min_pixels: usize,
+    /// The area is searched within this many times the farthest feature's distance from the
+    /// pivot (a link's plain end reaches past its last feature).
+    pub reach_factor: f64,
+}
+
+impl Default for AreaParams {
+    fn default() -> Self {
+        AreaParams {
+            patch_radius: 1,
+            explain_factor: 3.0,
+            separation: 4.0,
+            min_pixels: 40,
+            reach_factor: 1.4,
+        }
+    }
+}
+
+/// Mean squared colour difference between the patch of `now` centred on `q` and the patch of
+/// `first` around `m(q)`, its offsets turned with `m` (bilinear samples; the identity when `m` is
+/// `None`); `None` off either image.
+fn patch_distance(
+    first: &RgbImage,
+    now: &RgbImage,
+    light: &Light,
+    q: [f64; 2],
+    m: Option<&Rigid2>,
+    r: i32,
+) -> Option<f64> {
+    let inside = |p: [f64; 2]| {
+        p[0] >= 0.0
+            && p[1] >= 0.0
+            && p[0] <= now.width() as f64 - 1.0
+            && p[1] <= now.height() as f64 - 1.0
+    };
+    let mut sum = 0.0;
+    let mut n = 0.0;
+    for dy in -r..=r {
+        for dx in -r..=r {
+            let pn = [q[0] + dx as f64, q[1] + dy as f64];
+            let pf = match m {
+                Some(m) => m.apply(pn),
+                None => pn,
+            };
+            if !inside(pn) || !inside(pf) {
+                return None;
+            }
+            let (a, b) = (bilinear(now, pn), bilinear(first, pf));
+            for k in 0..3 {
+                let d = a[k] - (light.gain[k] * b[k] + light.bias[k]);
+                sum += d * d;
+            }
+            n += 3.0;
+        }
+    }
+    Some(sum / n)
+}
+
+fn bilinear(img: &RgbImage, p: [f64; 2]) -> [f64; 3] {
+    let (x0, y0) = (p[0].floor(), p[1].floor());
+    let (fx, fy) = (p[0] - x0, p[1] - y0);
+    let (xi, yi) = (x0 as u32, y0 as u32);
+    let x1 = (xi + 1).min(img.width() - 1);
+    let y1 = (yi + 1).min(img.height() - 1);
+    let px = |x: u32, y: u32| img.get_pixel(x, y).0;
+    let (a, b, c, d) = (px(xi, yi), px(x1, yi), px(xi, y1), px(x1, y1));
+    let mut out = [0.0; 3];
+    for k in 0..3 {
+        let top = a[k] as f64 * (1.0 - fx) + b[k] as f64 * fx;
+        let bottom = c[k] as f64 * (1.0 - fx) + d[k] as f64 * fx;
+        out[k] = top * (1.0 - fy) + bottom * fy;
+    }
+    out
+}
+
+/// How the light changed between the two frames: `now ≈ gain · first + bias` per colour channel
+/// (the exposure and the lamps drift over an interaction).
+#[derive(Clone, Copy, Debug)]
+struct Light {
+    gain: [f64; 3],
+    bias: [f64; 3],
+}
+
+impl Light {
+    const SAME: Light = Light {
+        gain: [1.0; 3],
+        bias: [0.0; 3],
+    };
+}
+
+/// Pixel centres on a sparse grid of the ring from `radius` to `radius + 64` px around `centre`:
+/// the scene around the object, nearly all of it static.
+fn ring(now: &RgbImage, centre: [f64; 2], radius: f64) -> Vec<[f64; 2]> {
+    let outer = radius + 64.0;
+    let step = 3usize;
+    let y_lo = (centre[1] - outer).max(0.0) as i32;
+    let y_hi = (centre[1] + outer).min(now.height() as f64 - 1.0) as i32;
+    let x_lo = (centre[0] - outer).max(0.0) as i32;
+    let x_hi = (centre[0] + outer).min(now.width() as f64 - 1.0) as i32;
+    let mut out = Vec::new();
+    for y in (y_lo..=y_hi).step_by(step) {
+        for x in (x_lo..=x_hi).step_by(step) {
+            let rr = (x as f64 - centre[0]).hypot(y as f64 - centre[1]);
+            if rr >= radius && rr <= outer {
+                out.push([x as f64, y as f64]);
+            }
+        }
+    }
+    out
+}
+
+/// A pixel's colour in the first frame and now.
+type Sample = ([f64; 3], [f64; 3]);
+
+/// Least-squares `now = gain · first + bias` per channel on the ring's pixels, refitted once on
+/// those within three median residuals (what moved there, such as the arm, is left out).
+fn fit_light(first: &RgbImage, now: &RgbImage, samples: &[[f64; 2]]) -> Option<Light> {
+    let pairs: Vec<Sample> = samples
+        .iter()
+        .map(|&q| (bilinear(first, q), bilinear(now, q)))
+        .collect();
+    if pairs.len() < 16 {
+        return None;
+    }
+    let mut light = Light::SAME;
+    for k in 0..3 {
+        let fit = |keep: &dyn Fn(&Sample) -> bool| -> Option<(f64, f64)> {
+            let (mut n, mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            for p in pairs.iter().filter(|p| keep(p)) {
+                let (x, y) = (p.0[k], p.1[k]);
+                n += 1.0;
+                sx += x;
+                sy += y;
+                sxx += x * x;
+                sxy += x * y;
+            }
+            let var = n * sxx - sx * sx;
+            if n < 8.0 {
+                return None;
+            }
+            // A flat background (one grey level) fixes no gain: take the offset alone.
+            if var <= 1e-9 * n * n || var / (n * n) < 4.0 {
+                return Some((1.0, (sy - sx) / n));
+            }
+            let g = (n * sxy - sx * sy) / var;
+            Some((g, (sy - g * sx) / n))
+        };
+        // First a gain alone, the median ratio (robust to what moved in the ring), then the
+        // least-squares gain and bias on the pixels it explains.
+        let mut ratios: Vec<f64> = pairs
+            .iter()
+            .filter(|p| p.0[k] > 16.0)
+            .map(|p| p.1[k] / p.0[k])
+            .collect();
+        if ratios.is_empty() {
+            continue;
+        }
+        ratios.sort_by(|a, b| a.total_cmp(b));
+        let (g, b) = (ratios[ratios.len() / 2], 0.0);
+        let mut res: Vec<f64> = pairs
+            .iter()
+            .map(|p| (p.1[k] - g * p.0[k] - b).abs())
+            .collect();
+        res.sort_by(|a, b| a.total_cmp(b));
+        let cut = 3.0 * res[res.len() / 2].max(1.0);
+        let (g, b) = match fit(&|p| (p.1[k] - g * p.0[k] - b).abs() <= cut) {
+            Some((g2, b2)) if (0.5..=2.0).contains(&g2) => (g2, b2),
+            _ => (g, b),
+        };
+        light.gain[k] = g;
+        light.bias[k] = b;
+    }
+    Some(light)
+}
+
+/// The static scene's median patch distance between `first` (relit) and `now` on `samples`.
+fn background_level(
+    first: &RgbImage,
+    now: &RgbImage,
+    light: &Light,
+    samples: &[[f64; 2]],
+    r: i32,
+) -> f64 {
+    let mut d: Vec<f64> = samples
+        .iter()
+        .filter_map(|&q| patch_distance(first, now, light, q, None, r))
+        .collect();
+    if d.is_empty() {
+        return f64::NAN;
+    }
+    d.sort_by(|a, b| a.total_cmp(b));
+    d[d.len() / 2]
+}
+
+/// For each body, the pixels of `now` (centres, image coordinates) within `radius` of `centre`
+/// that its motion `first_to_now[b]` explains and nothing else does (see the module docs).
+/// Empty lists when the frames differ in size or the background level cannot be measured.
+pub fn link_areas(
+    first: &RgbImage,
+    now: &RgbImage,
+    first_to_now: &[Rigid2],
+    centre: [f64; 2],
+    radius: f64,
+    params: &AreaParams,
+) -> Vec<Vec<[f64; 2]>> {
+    let mut out = vec![Vec::new(); first_to_now.len()];
+    if first.dimensions() != now.dimensions()
+        || !centre[0].is_finite()
+        || !centre[1].is_finite()
+        || !radius.is_finite()
+    {
+        return out;
+    }
+    let r = params.patch_radius.max(0);
+    let samples = ring(now, centre, radius);
+    let light = fit_light(first, now, &samples).unwrap_or(Light::SAME);
+    let level = background_level(first, now, &light, &samples, r);
+    if !level.is_finite() {
+        return out;
+    }
+    // Noise-free synthetic frames would give 0; one grey level² keeps the bound meaningful.
+    let accept = params.explain_factor * level.max(1.0);
+    let reject = params.separation * accept;
+    let back: Vec<Rigid2> = first_to_now.iter().map(Rigid2::inverse).collect();
+    let y_lo = (centre[1] - radius).max(0.0) as i32;
+    let y_hi = (centre[1] + radius).min(now.height() as f64 - 1.0) as i32;
+    let x_lo = (centre[0] - radius).max(0.0) as i32;
+    let x_hi = (centre[0] + radius).min(now.width() as f64 - 1.0) as i32;
+    for y in y_lo..=y_hi {
+        for x in x_lo..=x_hi {
+            if (x as f64 - centre[0]).hypot(y as f64 - centre[1]) > radius {
+                continue;
+            }
+            let q = [x as f64, y as f64];
+            let Some(still) = patch_distance(first, now, &light, q, None, r) else {
+                continue;
+            };
+            if still <= reject {
+                continue;
+            }
+            let d: Vec<f64> = back
+                .iter()
+                .map(|m| patch_distance(first, now, &light, q, Some(m), r).unwrap_or(f64::INFINITY))
+                .collect();
+            let Some((best, &db)) = d.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)) else {
+                continue;
+            };
+            // A textured surface matched with a motion a fraction of a pixel off differs by more
+            // than the noise, so the bound is relative: the best explanation must beat every other
+            // one clearly.
+            let bound = params.separation * db.max(accept);
+            if still <= bound {
+                continue;
+            }
+            let second = d
+                .iter()
+                .enumerate()
+                .filter(|&(k, _)| k != best)
+                .map(|(_, &v)| v)
+                .fold(f64::INFINITY, f64::min);
+            if second <= bound {
+                continue;
+            }
+            // A plain surface is explained by any motion: where the link was in the first frame
+            // and the board is now, the board now matches the board the motion maps from. The
+            // link's own pixel came from where the link was, so that place changed too.
+            let from = back[best].apply(q);
+            let left = patch_distance(first, now, &light, from, None, r).unwrap_or(0.0);
+            if left > bound {
+                out[best].push(q);
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use image::Rgb;
+
+    const PIVOT: [f64; 2] = [60.0, 60.0];
+
+    /// Whether `(x, y)` lies on a bar 50 px long and 8 px wide from `PIVOT` at angle `theta`.
+    fn on_bar(theta: f64, x: f64, y: f64) -> bool {
+        within_bar(theta, x, y, 0.0)
+    }
+
+    /// Whether `(x, y)` is within `margin` px of that bar: a pixel at the outline, whose patch
+    /// holds some of the bar, moves with it.
+    fn within_bar(theta: f64, x: f64, y: f64, margin: f64) -> bool {
+        let (dx, dy) = (x - PIVOT[0], y - PIVOT[1]);
+        let (s, c) = theta.sin_cos();
+        let (u, v) = (c * dx + s * dy, -s * dx + c * dy);
+        (-margin..50.0 + margin).contains(&u) && v.abs() < 4.0 + margin
+    }
+
+    /// A plain dark bar on a board with a faint texture (the board's dust), lit by `gain`.
+    fn scene(theta: f64, gain: f64) -> RgbImage {
+        RgbImage::from_fn(128, 128, |x, y| {
+            let dust = ((x * 7 + y * 13) % 11) as f64;
+            let v = if on_bar(theta, x as f64, y as f64) {
+                70.0
+            } else {
+                200.0 + dust
+            };
+            let v = (v * gain).round().clamp(0.0, 255.0) as u8;
+            Rgb([v, v, v])
+        })
+    }
+
+    #[test]
+    fn a_turned_bar_is_found_where_it_is_and_not_where_it_was() {
+        let turn = 0.6;
+        let areas = link_areas(
+            &scene(0.0, 1.0),
+            &scene(turn, 1.0),
+            &[Rigid2::about(PIVOT, turn)],
+            PIVOT,
+            60.0,
+            &AreaParams::default(),
+        );
+        let found = &areas[0];
+        // Every pixel found is on the bar now (or at its outline); none where the bar was and the
+        // board is now.
+        assert!(found.iter().all(|q| within_bar(turn, q[0], q[1], 1.5)));
+        // The part that left its old place (beyond the overlap near the pivot) is nearly all found.
+        let uncovered = (0..128)
+            .flat_map(|y| (0..128).map(move |x| (x as f64, y as f64)))
+            .filter(|&(x, y)| on_bar(turn, x, y) && !on_bar(0.0, x, y))
+            .filter(|&(x, y)| (x - PIVOT[0]).hypot(y - PIVOT[1]) > 12.0)
+            .count();
+        assert!(
+            found.len() as f64 > 0.8 * uncovered as f64,
+            "{} of {uncovered}",
+            found.len()
+        );
+    }
+
+    #[test]
+    fn a_change_of_exposure_is_compensated() {
+        let turn = 0.6;
+        let areas = link_areas(
+            &scene(0.0, 1.0),
+            &scene(turn, 0.8),
+            &[Rigid2::about(PIVOT, turn)],
+            PIVOT,
+            60.0,
+            &AreaParams::default(),
+        );
+        assert!(areas[0].len() > 200, "{}", areas[0].len());
+        assert!(areas[0].iter().all(|q| within_bar(turn, q[0], q[1], 1.5)));
+    }
+
+    #[test]
+    fn a_pixel_two_motions_explain_goes_to_neither() {
+        // Two bodies given the same motion: nothing tells them apart.
+        let turn = 0.6;
+        let m = Rigid2::about(PIVOT, turn);
+        let areas = link_areas(
+            &scene(0.0, 1.0),
+            &scene(turn, 1.0),
+            &[m, m],
+            PIVOT,
+            60.0,
+            &AreaParams::default(),
+        );
+        assert!(areas.iter().all(|a| a.is_empty()));
+    }
+
+    #[test]
+    fn an_unmoved_scene_gives_no_area() {
+        let img = RgbImage::from_fn(40, 40, |x, y| Rgb([(x * 5) as u8, (y * 5) as u8, 100]));
+        let id = Rigid2 {
+            theta: 0.0,
+            t: [0.0, 0.0],
+        };
+        let a = link_areas(
+            &img,
+            &img,
+            &[id],
+            [20.0, 20.0],
+            15.0,
+            &AreaParams::default(),
+        );
+        assert!(a[0].is_empty());
+    }
+
+    #[test]
+    fn frames_of_different_sizes_give_no_area() {
+        let id = Rigid2 {
+            theta: 0.0,
+            t: [0.0, 0.0],
+        };
+        let a = link_areas(
+            &RgbImage::new(40, 40),
+            &RgbImage::new(40, 30),
+            &[id],
+            [20.0, 20.0],
+            15.0,
+            &AreaParams::default(),
+        );
+        assert!(a[0].is_empty());
+    }
+}
