@@ -472,6 +472,12 @@ pub fn reach_angle(
             reached = true;
             break;
         }
+        // A feature is a corner, often on the link's outline (a finger ring's inner rim): the
+        // fingertip goes to the middle of the visible area around it.
+        let mut push = push;
+        if shapes.area_pixels[1] > 0 {
+            push.contact = onto_area(push.contact, &shapes.pushed, AREA_CELL_PX * 2.0);
+        }
         // The manipulator touches whichever link is under the contact point.
         let truth = scene.truth();
         let k = truth.frame_count - 1;
@@ -640,6 +646,22 @@ pub fn reach_angle(
         reason: if reached { None } else { reason },
         frames: frames_all,
     })
+}
+
+/// The centroid of the points of `area` within `radius` of `p` (`p` itself when none is).
+fn onto_area(p: [f64; 2], area: &[[f64; 2]], radius: f64) -> [f64; 2] {
+    let near: Vec<&[f64; 2]> = area
+        .iter()
+        .filter(|q| (q[0] - p[0]).hypot(q[1] - p[1]) <= radius)
+        .collect();
+    if near.is_empty() {
+        return p;
+    }
+    let n = near.len() as f64;
+    [
+        near.iter().map(|q| q[0]).sum::<f64>() / n,
+        near.iter().map(|q| q[1]).sum::<f64>() / n,
+    ]
 }
 
 fn majority_link(truth: &GroundTruth, frame: usize, pts: &[[f64; 2]]) -> Option<usize> {
