@@ -9,13 +9,25 @@
 //! place the body's motion maps it from, while the static scene (what was there in the first
 //! frame) and the other bodies' motions do not explain it.
 //!
-//! A pixel `q` of the current frame is given to body `b` when the patch around `q` matches the
-//! first frame's patch at `M_b⁻¹ q` to within the noise level, and the static explanation (the
-//! first frame at `q`) and every other body's are worse by a clear factor. The noise level is the
-//! data's: the median patch distance of the static background away from the object. Pixels the
-//! motion did not uncover (near the pivot of a small turn, or where the link lies over a surface of
-//! its own colour) stay unassigned, so the area is a part of the link's, weighted, like the link,
-//! towards its far end.
+//! A pixel `q` of the current frame is given to body `b` when four tests agree:
+//!
+//! 1. the patch around `q` matches the first frame's patch at `M_b⁻¹ q` (bilinear, the offsets
+//!    turned with the motion) to within the noise level, or, on a texture a motion a fraction of a
+//!    pixel off cannot match that well, better than any other explanation by a clear factor;
+//! 2. the static explanation (the first frame at `q`) and every other body's are worse by that
+//!    factor;
+//! 3. the place `M_b⁻¹ q` it came from changed too (a plain board matches a plain board under any
+//!    motion: where the link was and the board is now would pass 1 and 2);
+//! 4. the patch does not look like the board around the object (where the other link was in the
+//!    first frame and the board is now, the board can also match the board the motion maps from,
+//!    with the place it came from changed by a link moving in).
+//!
+//! Both frames are compared after a gain and bias per colour channel fitted on a ring of the
+//! scene around the object (the exposure drifts over an interaction); the noise level is the
+//! data's, the median patch distance of that ring between the frames. Pixels the motion did not
+//! uncover (near the pivot of a small turn, where one link hides the other, or where the link
+//! lies over a surface of its own colour) stay unassigned, so the area is a part of the link's,
+//! weighted, like the link, towards its far end.
 //!
 //! ```
 //! use articulate::link_area::{link_areas, AreaParams};
@@ -245,6 +257,57 @@ fn background_level(
     d[d.len() / 2]
 }
 
+/// The look of the scene around the object now: its median colour, and how far (patch distance)
+/// the ring's pixels typically are from it.
+struct Board {
+    colour: [f64; 3],
+    spread: f64,
+}
+
+impl Board {
+    fn of(now: &RgbImage, samples: &[[f64; 2]], r: i32) -> Board {
+        let mut colour = [0.0; 3];
+        for (k, c) in colour.iter_mut().enumerate() {
+            let mut v: Vec<f64> = samples.iter().map(|&q| bilinear(now, q)[k]).collect();
+            v.sort_by(|a, b| a.total_cmp(b));
+            *c = v.get(v.len() / 2).copied().unwrap_or(f64::NAN);
+        }
+        let mut d: Vec<f64> = samples
+            .iter()
+            .map(|&q| Board::distance(colour, now, q, r))
+            .collect();
+        d.sort_by(|a, b| a.total_cmp(b));
+        let spread = d.get(d.len() / 2).copied().unwrap_or(f64::NAN);
+        Board { colour, spread }
+    }
+
+    /// Mean squared difference of the patch of `now` around `q` from `colour`.
+    fn distance(colour: [f64; 3], now: &RgbImage, q: [f64; 2], r: i32) -> f64 {
+        let (mut sum, mut n) = (0.0, 0.0);
+        for dy in -r..=r {
+            for dx in -r..=r {
+                let p = [
+                    (q[0] + dx as f64).clamp(0.0, now.width() as f64 - 1.0),
+                    (q[1] + dy as f64).clamp(0.0, now.height() as f64 - 1.0),
+                ];
+                let c = bilinear(now, p);
+                for k in 0..3 {
+                    sum += (c[k] - colour[k]).powi(2);
+                }
+                n += 3.0;
+            }
+        }
+        sum / n
+    }
+
+    /// Whether the patch around `q` is as close to the board's colour as the ring's pixels
+    /// typically are (and within the noise bound `accept` of it at least).
+    fn looks_like(&self, now: &RgbImage, q: [f64; 2], r: i32, accept: f64) -> bool {
+        let bound = (2.0 * self.spread).max(accept);
+        bound.is_finite() && Board::distance(self.colour, now, q, r) <= bound
+    }
+}
+
 /// For each body, the pixels of `now` (centres, image coordinates) within `radius` of `centre`
 /// that its motion `first_to_now[b]` explains and nothing else does (see the module docs).
 /// Empty lists when the frames differ in size or the background level cannot be measured.
@@ -274,6 +337,7 @@ pub fn link_areas(
     // Noise-free synthetic frames would give 0; one grey level² keeps the bound meaningful.
     let accept = params.explain_factor * level.max(1.0);
     let reject = params.separation * accept;
+    let board = Board::of(now, &samples, r);
     let back: Vec<Rigid2> = first_to_now.iter().map(Rigid2::inverse).collect();
     let y_lo = (centre[1] - radius).max(0.0) as i32;
     let y_hi = (centre[1] + radius).min(now.height() as f64 - 1.0) as i32;
@@ -319,7 +383,11 @@ pub fn link_areas(
             // link's own pixel came from where the link was, so that place changed too.
             let from = back[best].apply(q);
             let left = patch_distance(first, now, &light, from, None, r).unwrap_or(0.0);
-            if left > bound {
+            // Where the other link was in the first frame and the board is now, the board can
+            // also match the board the motion maps from, with the place it came from changed
+            // by a link moving in: a pixel that looks like the board around the object is not
+            // taken for a link.
+            if left > bound && !board.looks_like(now, q, r, accept) {
                 out[best].push(q);
             }
         }
@@ -419,6 +487,16 @@ mod tests {
             &AreaParams::default(),
         );
         assert!(areas.iter().all(|a| a.is_empty()));
+    }
+
+    #[test]
+    fn the_board_around_the_object_is_told_from_a_link() {
+        let img = scene(0.0, 1.0);
+        let samples = ring(&img, PIVOT, 55.0);
+        let board = Board::of(&img, &samples, 1);
+        // A bare patch of the dusty board, inside the ring, and a patch of the bar.
+        assert!(board.looks_like(&img, [60.0, 30.0], 1, 3.0));
+        assert!(!board.looks_like(&img, [90.0, 60.0], 1, 3.0));
     }
 
     #[test]

@@ -264,6 +264,9 @@ impl AreaMemory {
     /// The cells' centres in `now`, of the cells found in at least two measurements once there
     /// were two (a plain surface over a plain board can match a wrong place once, by chance of
     /// where the link was; the link's own area is found again after the next push).
+    ///
+    /// (Keeping only the connected pieces that hold one of the body's features was tried: a
+    /// blade's area is often apart from its features, and the scissors lost 5 trials of 30.)
     fn shape(
         &self,
         cells: &std::collections::BTreeMap<(i32, i32), u32>,
