@@ -36,8 +36,12 @@ const MEAN_BILINEAR_NOISE: f32 = 4.0 / 9.0;
 pub(crate) struct Reference {
     /// Where it was detected.
     pub origin: [f32; 2],
-    /// The patch there.
-    pub patch: [f32; LEN],
+    /// The patch there, less its mean (the correlation needs nothing else of it).
+    pub centred: [f32; LEN],
+    /// The patch's mean.
+    pub mean: f32,
+    /// Sum of squares of `centred`.
+    pub energy: f32,
     /// Noise variance of the patch's pixels, relative to a pixel's.
     pub noise_factor: f32,
     /// Rotation of the feature's surface since detection (radians, image frame), summed from the
@@ -49,31 +53,40 @@ pub(crate) struct Reference {
 /// falls outside the padded image.
 pub(crate) fn sample(level: &Level, c: [f32; 2], theta: f32) -> Option<[f32; LEN]> {
     let (sn, cs) = theta.sin_cos();
-    let mut out = [0.0f32; LEN];
     let pad = level.pad as f32;
     let (maxx, maxy) = (
         (level.w + 2 * level.pad) as f32 - 2.0,
         (level.h + 2 * level.pad) as f32 - 2.0,
     );
-    let h = HW as i32;
-    let mut k = 0;
-    for dy in -h..=h {
-        for dx in -h..=h {
-            let (fx, fy) = (dx as f32, dy as f32);
-            let x = c[0] + cs * fx - sn * fy + pad;
-            let y = c[1] + sn * fx + cs * fy + pad;
-            if !(x >= 0.0 && y >= 0.0 && x <= maxx && y <= maxy) {
-                return None;
-            }
-            let (x0, y0) = (x.floor(), y.floor());
-            let (ax, ay) = (x - x0, y - y0);
-            let i = y0 as usize * level.stride + x0 as usize;
-            let img = &level.img;
-            let top = img[i] * (1.0 - ax) + img[i + 1] * ax;
-            let bottom = img[i + level.stride] * (1.0 - ax) + img[i + level.stride + 1] * ax;
-            out[k] = top * (1.0 - ay) + bottom * ay;
-            k += 1;
+    let h = HW as f32;
+    // The patch is a turned square: it is inside when its four corners are.
+    for (fx, fy) in [(-h, -h), (h, -h), (-h, h), (h, h)] {
+        let x = c[0] + cs * fx - sn * fy + pad;
+        let y = c[1] + sn * fx + cs * fy + pad;
+        if !(x >= 0.0 && y >= 0.0 && x <= maxx && y <= maxy) {
+            return None;
         }
+    }
+    let mut out = [0.0f32; LEN];
+    let img = &level.img;
+    let stride = level.stride;
+    // Row starts step by (-sin, cos), samples along a row by (cos, sin).
+    let (mut rx, mut ry) = (c[0] - cs * h + sn * h + pad, c[1] - sn * h - cs * h + pad);
+    for row in out.chunks_exact_mut(2 * HW + 1) {
+        let (mut x, mut y) = (rx, ry);
+        for v in row.iter_mut() {
+            // Inside by the corner test, so the truncation is the floor and the index in range.
+            let (x0, y0) = (x as usize, y as usize);
+            let (ax, ay) = (x - x0 as f32, y - y0 as f32);
+            let i = y0 * stride + x0;
+            let top = img[i] + (img[i + 1] - img[i]) * ax;
+            let bottom = img[i + stride] + (img[i + stride + 1] - img[i + stride]) * ax;
+            *v = top + (bottom - top) * ay;
+            x += cs;
+            y += sn;
+        }
+        rx -= sn;
+        ry += cs;
     }
     Some(out)
 }
@@ -81,10 +94,18 @@ pub(crate) fn sample(level: &Level, c: [f32; 2], theta: f32) -> Option<[f32; LEN
 /// The reference of a feature detected at `p` in `level`, or `None` at the image's edge (such a
 /// feature is not monitored).
 pub(crate) fn reference(level: &Level, p: [f32; 2]) -> Option<Reference> {
-    let patch = sample(level, p, 0.0)?;
+    let mut centred = sample(level, p, 0.0)?;
+    let mean = centred.iter().sum::<f32>() / LEN as f32;
+    let mut energy = 0.0;
+    for v in centred.iter_mut() {
+        *v -= mean;
+        energy += *v * *v;
+    }
     Some(Reference {
         origin: p,
-        patch,
+        centred,
+        mean,
+        energy,
         noise_factor: bilinear_noise_factor(p[0] - p[0].floor(), p[1] - p[1].floor()),
         turn: 0.0,
     })
@@ -108,14 +129,17 @@ pub(crate) fn still_matches(
         return true;
     };
     let n = LEN as f32;
-    let (ma, mb) = (r.patch.iter().sum::<f32>() / n, now.iter().sum::<f32>() / n);
-    let (mut sab, mut saa, mut sbb) = (0.0f32, 0.0f32, 0.0f32);
-    for (a, b) in r.patch.iter().zip(&now) {
-        let (da, db) = (a - ma, b - mb);
-        sab += da * db;
-        saa += da * da;
-        sbb += db * db;
+    // The reference is centred, so its products with `now` need no mean of `now`; `now` less the
+    // reference's mean keeps the sums small (f32 would lose a flat patch's variance in Σb²).
+    let (mut sab, mut sb, mut sbb) = (0.0f32, 0.0f32, 0.0f32);
+    for (a, b) in r.centred.iter().zip(&now) {
+        let b = b - r.mean;
+        sab += a * b;
+        sb += b;
+        sbb += b * b;
     }
+    let sbb = sbb - sb * sb / n;
+    let saa = r.energy;
     if !(saa > 0.0 && sbb > 0.0) {
         // A flat patch: nothing to compare (the low-texture test is the tracker's).
         return true;
