@@ -35,6 +35,9 @@ pub struct TaskParams {
     pub withdraw_frames: usize,
     /// Fewest tracked features per body to re-estimate its pose.
     pub min_features: usize,
+    /// Contacts tried for one push: when the fingertip would miss the link, the next-nearest
+    /// feature of the pushed body is tried.
+    pub contact_attempts: u32,
     /// A push stalled when the joint turned by less than this fraction of the commanded
     /// rotation; the loop then pushes the other link (and gives up when both stall in turn).
     pub stall_fraction: f64,
@@ -54,6 +57,7 @@ impl Default for TaskParams {
             withdraw_frames: 6,
             min_features: 1,
             stall_fraction: 0.25,
+            contact_attempts: 3,
             plan: PlanParams::default(),
             area: Some(AreaParams::default()),
         }
@@ -475,17 +479,46 @@ pub fn reach_angle(
             reached = true;
             break;
         }
-        // A feature is a corner, often on the link's outline (a finger ring's inner rim): the
-        // fingertip goes to the middle of the visible area around it.
-        let mut push = push;
-        if shapes.area_pixels[1] > 0 {
-            push.contact = onto_area(push.contact, &shapes.pushed, AREA_CELL_PX * 2.0);
-        }
-        // The manipulator touches whichever link is under the contact point.
+        // The manipulator touches whichever link is under the contact point. A contact that
+        // misses the link (a feature at the outline, or one whose predicted place drifted off the
+        // link) would move nothing: the next-nearest feature is tried instead.
         let truth = scene.truth();
         let k = truth.frame_count - 1;
-        // (The fingertip itself may be resting there: look under it.)
-        let Some(link) = link_touched(&truth, k, push.contact) else {
+        let mut push = push;
+        let mut candidates = state.pushed_points.clone();
+        let mut touched = None;
+        for attempt in 0..params.contact_attempts.max(1) {
+            if attempt > 0 {
+                match plan_revolute_shaped(
+                    &state.root_points,
+                    &candidates,
+                    &shapes.root,
+                    &shapes.pushed,
+                    state.pivot,
+                    target_rad,
+                    &params.plan,
+                ) {
+                    Ok(p) => push = p,
+                    Err(_) => break,
+                }
+            }
+            let feature = push.contact;
+            // A feature is a corner, often on the link's outline (a finger ring's inner rim):
+            // the fingertip goes to the middle of the visible area around it.
+            if shapes.area_pixels[1] > 0 {
+                push.contact = onto_area(push.contact, &shapes.pushed, AREA_CELL_PX * 2.0);
+            }
+            // (The fingertip itself may be resting there: look under it.)
+            touched = link_touched(&truth, k, push.contact);
+            if touched.is_some() {
+                break;
+            }
+            candidates.retain(|p| *p != feature);
+            if candidates.len() < 2 {
+                break;
+            }
+        }
+        let Some(link) = touched else {
             reason = Some("the planned contact point is not on a link".into());
             break;
         };
