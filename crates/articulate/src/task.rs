@@ -301,9 +301,10 @@ pub struct LinkShapes {
 }
 
 /// Each link's visible area in `now` (see [`crate::link_area`]), found from the bodies' motions
-/// since `first`, the first frame of the interaction; a link whose area is too small to stand
-/// for it keeps its features. `*_first` and `*_now` are the bodies' features in the two frames,
-/// in the same order.
+/// since `first`, the first frame of the interaction, and added to what `memory` holds from
+/// earlier measurements; a link whose area is too small to stand for it keeps its features.
+/// `state` has the bodies' features in both frames (`*_points_first`, `*_points`, in the same
+/// order), from which the motions are fitted.
 pub fn link_shapes(
     first: &RgbImage,
     now: &RgbImage,
