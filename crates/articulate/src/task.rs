@@ -644,6 +644,26 @@ pub fn reach_angle(
         }
         stalled_last = stalled;
         shapes = link_shapes(first_frame, &last_frame, &state, area, &mut memory);
+        // The angle is measured on what the camera sees: once the pivot or most of a link has
+        // left the view, the measurement no longer stands for the links.
+        let inside = |p: &[f64; 2]| {
+            p[0] >= 0.0
+                && p[1] >= 0.0
+                && p[0] <= last_frame.width() as f64 - 1.0
+                && p[1] <= last_frame.height() as f64 - 1.0
+        };
+        let mostly_inside =
+            |pts: &[[f64; 2]]| 2 * pts.iter().filter(|p| inside(p)).count() > pts.len();
+        if !inside(&state.pivot)
+            || !mostly_inside(&state.root_points)
+            || !mostly_inside(&state.pushed_points)
+        {
+            reason = Some(
+                "the object is leaving the view (the pivot or most of a link is out of the image)"
+                    .into(),
+            );
+            break;
+        }
     }
     if !reached && reason.is_none() {
         reason = Some(format!(

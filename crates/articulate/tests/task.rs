@@ -70,3 +70,13 @@ fn a_change_of_exposure_does_not_hide_the_links_areas() {
     );
     assert!(true_error_deg(&t) <= 2.0, "true {:?}", t.true_deg);
 }
+
+#[test]
+fn an_object_pushed_out_of_view_is_reported_not_reached() {
+    // Stapler 25 lies at the image's corner; after the first push most of one link and the pivot
+    // are out of view. Measured on what is left, the angle would read 90° while the truth is 85°.
+    let t = task("stapler", 25, &TaskParams::default());
+    assert!(!t.reached);
+    let reason = t.reason.unwrap_or_default();
+    assert!(reason.contains("leaving the view"), "{reason}");
+}
