@@ -12,8 +12,8 @@
 //! A pixel `q` of the current frame is given to body `b` when four tests agree:
 //!
 //! 1. the patch around `q` matches the first frame's patch at `M_b⁻¹ q` (bilinear, the offsets
-//!    turned with the motion) to within the noise level, or, on a texture a motion a fraction of a
-//!    pixel off cannot match that well, better than any other explanation by a clear factor;
+//!    turned with the motion) best, by a clear factor over the larger of the noise level and its
+//!    own distance (a texture a motion a fraction of a pixel off cannot match to the noise);
 //! 2. the static explanation (the first frame at `q`) and every other body's are worse by that
 //!    factor;
 //! 3. the place `M_b⁻¹ q` it came from changed too (a plain board matches a plain board under any
@@ -57,8 +57,11 @@ use serde::Serialize;
 pub struct AreaParams {
     /// Half-size of the compared patch: 1 compares 3×3 patches.
     pub patch_radius: i32,
-    /// A body's motion explains a pixel when its patch distance is at most this many times the
-    /// static background's median (the noise and lighting drift between the two frames).
+    /// The noise bound: this many times the static background's median patch distance (the
+    /// noise and lighting drift between the two frames). A pixel goes to the motion that explains
+    /// it best when every other explanation is `separation` times worse than the larger of this
+    /// bound and the best one's distance (a texture matched a fraction of a pixel off exceeds the
+    /// noise bound).
     pub explain_factor: f64,
     /// Every other explanation must be this many times worse than the acceptance bound.
     pub separation: f64,
@@ -304,7 +307,7 @@ impl Board {
     /// typically are (and within the noise bound `accept` of it at least).
     fn looks_like(&self, now: &RgbImage, q: [f64; 2], r: i32, accept: f64) -> bool {
         let bound = (2.0 * self.spread).max(accept);
-        bound.is_finite() && Board::distance(self.colour, now, q, r) <= bound
+        self.spread.is_finite() && Board::distance(self.colour, now, q, r) <= bound
     }
 }
 

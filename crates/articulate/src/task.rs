@@ -38,8 +38,10 @@ pub struct TaskParams {
     /// Contacts tried for one push: when the fingertip would miss the link, the next-nearest
     /// feature of the pushed body is tried.
     pub contact_attempts: u32,
-    /// A push stalled when the joint turned by less than this fraction of the commanded
-    /// rotation; the loop then pushes the other link (and gives up when both stall in turn).
+    /// A push of at least 4 tolerances stalled when the joint turned, in the commanded direction,
+    /// by less than this fraction of the commanded rotation (the push moved the object, or
+    /// nothing, without turning the joint); the loop then pushes the other link (and gives up
+    /// when both stall in turn).
     pub stall_fraction: f64,
     /// Planner parameters.
     pub plan: PlanParams,
@@ -610,7 +612,13 @@ pub fn reach_angle(
         } else {
             turns.sort_by(|x, y| x.total_cmp(y));
             let turn = turns[turns.len() / 2];
-            (turn, turn.abs() < params.stall_fraction * commanded.abs())
+            // Only a clear command tells a stall from tracking noise near the target (4
+            // tolerances); a turn against the command is no progress either.
+            let clear = commanded.abs() >= 4.0 * params.tolerance_rad;
+            (
+                turn,
+                clear && turn * commanded.signum() < params.stall_fraction * commanded.abs(),
+            )
         };
         let a_new: Vec<[f64; 2]> = a_now.iter().map(|&p| ta.apply(p)).collect();
         let b_new: Vec<[f64; 2]> = b_now
