@@ -342,6 +342,8 @@ pub fn link_areas(
     let reject = params.separation * accept;
     let board = Board::of(now, &samples, r);
     let back: Vec<Rigid2> = first_to_now.iter().map(Rigid2::inverse).collect();
+    // Each pixel's distance under each body's motion (one buffer for the whole search).
+    let mut d: Vec<f64> = Vec::with_capacity(back.len());
     let y_lo = (centre[1] - radius).max(0.0) as i32;
     let y_hi = (centre[1] + radius).min(now.height() as f64 - 1.0) as i32;
     let x_lo = (centre[0] - radius).max(0.0) as i32;
@@ -358,10 +360,10 @@ pub fn link_areas(
             if still <= reject {
                 continue;
             }
-            let d: Vec<f64> = back
-                .iter()
-                .map(|m| patch_distance(first, now, &light, q, Some(m), r).unwrap_or(f64::INFINITY))
-                .collect();
+            d.clear();
+            d.extend(back.iter().map(|m| {
+                patch_distance(first, now, &light, q, Some(m), r).unwrap_or(f64::INFINITY)
+            }));
             let Some((best, &db)) = d.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)) else {
                 continue;
             };
@@ -404,6 +406,10 @@ mod tests {
     use image::Rgb;
 
     const PIVOT: [f64; 2] = [60.0, 60.0];
+    const STILL: Rigid2 = Rigid2 {
+        theta: 0.0,
+        t: [0.0, 0.0],
+    };
 
     /// Whether `(x, y)` lies on a bar 50 px long and 8 px wide from `PIVOT` at angle `theta`.
     fn on_bar(theta: f64, x: f64, y: f64) -> bool {
@@ -505,14 +511,10 @@ mod tests {
     #[test]
     fn an_unmoved_scene_gives_no_area() {
         let img = RgbImage::from_fn(40, 40, |x, y| Rgb([(x * 5) as u8, (y * 5) as u8, 100]));
-        let id = Rigid2 {
-            theta: 0.0,
-            t: [0.0, 0.0],
-        };
         let a = link_areas(
             &img,
             &img,
-            &[id],
+            &[STILL],
             [20.0, 20.0],
             15.0,
             &AreaParams::default(),
@@ -522,14 +524,10 @@ mod tests {
 
     #[test]
     fn frames_of_different_sizes_give_no_area() {
-        let id = Rigid2 {
-            theta: 0.0,
-            t: [0.0, 0.0],
-        };
         let a = link_areas(
             &RgbImage::new(40, 40),
             &RgbImage::new(40, 30),
-            &[id],
+            &[STILL],
             [20.0, 20.0],
             15.0,
             &AreaParams::default(),

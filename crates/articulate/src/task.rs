@@ -538,19 +538,14 @@ pub fn reach_angle(
         // Track the two bodies' features through the push.
         let (a_now, b_now, pivot) = (&state.root_points, &state.pushed_points, state.pivot);
         // Points the rigid prediction puts out of view are not tracked; they follow their body.
-        let (w, h) = (last_frame.width() as f32, last_frame.height() as f32);
-        let predicted: Vec<[f32; 2]> = a_now
+        let (seeded, starts): (Vec<u32>, Vec<[f32; 2]>) = a_now
             .iter()
             .chain(b_now)
             .map(|p| [p[0] as f32, p[1] as f32])
-            .collect();
-        let seeded: Vec<u32> = (0..predicted.len() as u32)
-            .filter(|&i| {
-                let p = predicted[i as usize];
-                p[0] >= 0.0 && p[1] >= 0.0 && p[0] <= w - 1.0 && p[1] <= h - 1.0
-            })
-            .collect();
-        let starts: Vec<[f32; 2]> = seeded.iter().map(|&i| predicted[i as usize]).collect();
+            .enumerate()
+            .filter(|(_, p)| in_view([p[0] as f64, p[1] as f64], &last_frame))
+            .map(|(i, p)| (i as u32, p))
+            .unzip();
         let mut tracker = Tracker::with_points(track_params.clone(), &gray(&last_frame), &starts)
             .map_err(CliError::input)?;
         for f in &new_frames {
@@ -654,15 +649,10 @@ pub fn reach_angle(
         shapes = link_shapes(first_frame, &last_frame, &state, area, &mut memory);
         // The angle is measured on what the camera sees: once the pivot or most of a link has
         // left the view, the measurement no longer stands for the links.
-        let inside = |p: &[f64; 2]| {
-            p[0] >= 0.0
-                && p[1] >= 0.0
-                && p[0] <= last_frame.width() as f64 - 1.0
-                && p[1] <= last_frame.height() as f64 - 1.0
+        let mostly_inside = |pts: &[[f64; 2]]| {
+            2 * pts.iter().filter(|p| in_view(**p, &last_frame)).count() > pts.len()
         };
-        let mostly_inside =
-            |pts: &[[f64; 2]]| 2 * pts.iter().filter(|p| inside(p)).count() > pts.len();
-        if !inside(&state.pivot)
+        if !in_view(state.pivot, &last_frame)
             || !mostly_inside(&state.root_points)
             || !mostly_inside(&state.pushed_points)
         {
@@ -711,6 +701,14 @@ pub fn reach_angle(
         reason: if reached { None } else { reason },
         frames: frames_all,
     })
+}
+
+/// Whether `p` lies in `img` (pixel centres from 0 to size - 1), as the tracker accepts seeds.
+fn in_view(p: [f64; 2], img: &RgbImage) -> bool {
+    p[0] >= 0.0
+        && p[1] >= 0.0
+        && p[0] <= img.width() as f64 - 1.0
+        && p[1] <= img.height() as f64 - 1.0
 }
 
 /// The centroid of the points of `area` within `radius` of `p` (`p` itself when none is).

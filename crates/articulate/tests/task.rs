@@ -35,7 +35,7 @@ fn task(object: &str, seed: u64, params: &TaskParams) -> TaskOutcome {
     .expect("task runs")
 }
 
-fn true_error_deg(t: &TaskOutcome) -> f64 {
+fn error_from_truth_deg(t: &TaskOutcome) -> f64 {
     (t.true_deg.expect("the truth scores the end") - t.target_deg).abs()
 }
 
@@ -43,7 +43,7 @@ fn true_error_deg(t: &TaskOutcome) -> f64 {
 fn the_demo_scissors_open_to_90_degrees() {
     let t = task("scissors", 1, &TaskParams::default());
     assert!(t.reached, "{:?}", t.reason);
-    assert!(true_error_deg(&t) <= 2.0, "true {:?}", t.true_deg);
+    assert!(error_from_truth_deg(&t) <= 2.0, "true {:?}", t.true_deg);
     // Both links' angles came from their visible areas.
     assert!(
         t.area_pixels.iter().all(|&n| n > 500),
@@ -57,7 +57,7 @@ fn a_push_that_slides_the_object_makes_the_loop_push_the_other_link() {
     let t = task("stapler", 8, &TaskParams::default());
     assert!(t.switched_link);
     assert!(t.reached, "{:?}", t.reason);
-    assert!(true_error_deg(&t) <= 2.0, "true {:?}", t.true_deg);
+    assert!(error_from_truth_deg(&t) <= 2.0, "true {:?}", t.true_deg);
 }
 
 #[test]
@@ -68,7 +68,7 @@ fn a_change_of_exposure_does_not_hide_the_links_areas() {
         "{:?}",
         t.area_pixels
     );
-    assert!(true_error_deg(&t) <= 2.0, "true {:?}", t.true_deg);
+    assert!(error_from_truth_deg(&t) <= 2.0, "true {:?}", t.true_deg);
 }
 
 #[test]
