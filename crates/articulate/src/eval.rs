@@ -10,7 +10,7 @@ use serde::Serialize;
 use crate::cli::CliError;
 use crate::pipeline::{self, PipelineParams};
 use crate::score::{median_p95, score_model, TrialScore};
-use crate::task::{reach_angle, TaskOutcome, TaskParams};
+use crate::task::{reach, Target, TaskOutcome, TaskParams};
 
 /// One trial's record.
 #[derive(Clone, Debug, Serialize)]
@@ -103,13 +103,39 @@ pub fn score_output(
     Ok(score_model(&model, &body_tracks(&out.joints), truth))
 }
 
+/// The closed-loop task of a trial: the target of each kind of joint. A learned model with a
+/// prismatic joint (the wooden toy, the caliper) is given the slide; any other the angle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EvalTask {
+    /// Angle between the links of a revolute joint, radians.
+    pub angle_rad: f64,
+    /// Slide of a prismatic joint (see [`Target::Slide`]), pixels; `None`: the middle of its
+    /// observed range.
+    pub slide_px: Option<f64>,
+}
+
+impl EvalTask {
+    /// The target for a learned model.
+    pub fn target_for(&self, model: &articulate_model::Model) -> Target {
+        if model
+            .joints
+            .iter()
+            .any(|j| j.kind == articulate_joints::JointKind::Prismatic)
+        {
+            Target::Slide(self.slide_px)
+        } else {
+            Target::Angle(self.angle_rad)
+        }
+    }
+}
+
 /// Run one trial: simulate, learn, score, and optionally do the task. `object` is one of the
 /// paper's objects or a scene family ([`scene_spec`]).
 pub fn trial(
     object: &str,
     seed: u64,
     params: &PipelineParams,
-    task: Option<f64>,
+    task: Option<EvalTask>,
 ) -> Result<Trial, CliError> {
     let spec =
         scene_spec(object).ok_or_else(|| CliError::Usage(format!("unknown object {object:?}")))?;
@@ -147,19 +173,22 @@ pub fn trial(
     };
     let score = score_output(&out, &truth)?;
     let task = match task {
-        Some(target) if score.structure_correct => Some(
-            match reach_angle(
-                &mut scene,
-                &frames[0],
-                &out.joints,
-                &out.model,
-                target,
-                &TaskParams::default(),
-            ) {
-                Ok(t) => t,
-                Err(e) => TaskOutcome::failed(target, e.to_string()),
-            },
-        ),
+        Some(task) if score.structure_correct => {
+            let target = task.target_for(&out.model);
+            Some(
+                match reach(
+                    &mut scene,
+                    &frames[0],
+                    &out.joints,
+                    &out.model,
+                    target,
+                    &TaskParams::default(),
+                ) {
+                    Ok(t) => t,
+                    Err(e) => TaskOutcome::failed(target, e.to_string()),
+                },
+            )
+        }
         _ => None,
     };
     Ok(Trial {
@@ -180,7 +209,7 @@ pub fn run_trials(
     objects: &[String],
     seeds: std::ops::Range<u64>,
     params: &PipelineParams,
-    task: Option<f64>,
+    task: Option<EvalTask>,
     progress: &(dyn Fn(&Trial) + Sync),
 ) -> Result<Vec<Trial>, CliError> {
     run_each(objects, seeds, |o, s| trial(o, s, params, task), progress)
@@ -508,42 +537,50 @@ pub struct TaskRow {
     pub trials: usize,
     /// Trials in which the task ran (the structure was right).
     pub task_run: usize,
-    /// Tasks that stopped with an error or whose end the truth cannot score (no final angle).
+    /// The unit of the tolerance and the errors: `"deg"` (angle tasks), `"px"` (slides), or
+    /// `"deg/px"` when the object's trials had both.
+    pub unit: String,
+    /// Tasks that stopped with an error or whose end the truth cannot score (no final figure).
     pub failed: usize,
-    /// Tasks whose true final angle is within `tolerance_deg` of the target.
+    /// Tasks whose true final configuration is within `tolerance` of the target.
     pub within_tolerance: usize,
     /// The same, percent of the trials.
     pub within_tolerance_pct: f64,
-    /// The tolerance, degrees.
-    pub tolerance_deg: f64,
-    /// Final true angle errors of the tasks that were not `failed`, degrees.
-    pub final_error_deg: Option<MedianP95>,
+    /// The tolerance, in `unit`.
+    pub tolerance: f64,
+    /// Final true errors of the tasks that were not `failed`, in `unit`.
+    pub final_error: Option<MedianP95>,
     /// Median number of pushes.
     pub pushes_median: f64,
 }
 
-/// The closed-loop task per object (the figures of [`task_table`]).
-pub fn task_rows(trials: &[Trial], tolerance_deg: f64) -> Vec<TaskRow> {
+/// The closed-loop task per object (the figures of [`task_table`]): within `tolerance` degrees
+/// of the target angle, or pixels of the target slide.
+pub fn task_rows(trials: &[Trial], tolerance: f64) -> Vec<TaskRow> {
     objects_of(trials)
         .into_iter()
         .map(|o| {
             let ts: Vec<&Trial> = trials.iter().filter(|t| t.object == o).collect();
             let tasks: Vec<&TaskOutcome> = ts.iter().filter_map(|t| t.task.as_ref()).collect();
-            let errs: Vec<f64> = tasks
-                .iter()
-                .filter_map(|t| t.true_deg.map(|d| (d - t.target_deg).abs()))
-                .collect();
-            let ok = errs.iter().filter(|&&e| e <= tolerance_deg).count();
+            let errs: Vec<f64> = tasks.iter().filter_map(|t| t.true_error()).collect();
+            let ok = errs.iter().filter(|&&e| e <= tolerance).count();
             let pushes: Vec<f64> = tasks.iter().map(|t| t.pushes.len() as f64).collect();
+            let units: std::collections::BTreeSet<&str> = tasks.iter().map(|t| t.unit).collect();
+            let unit = match units.len() {
+                0 => "deg".to_string(),
+                1 => units.iter().next().map_or("deg", |u| u).to_string(),
+                _ => "deg/px".to_string(),
+            };
             TaskRow {
                 object: o.to_string(),
                 trials: ts.len(),
                 task_run: tasks.len(),
+                unit,
                 failed: tasks.len() - errs.len(),
                 within_tolerance: ok,
                 within_tolerance_pct: 100.0 * ok as f64 / ts.len().max(1) as f64,
-                tolerance_deg,
-                final_error_deg: median_p95_of(&errs),
+                tolerance,
+                final_error: median_p95_of(&errs),
                 pushes_median: median_p95(&pushes).map_or(0.0, |m| m.0),
             }
         })
@@ -551,18 +588,24 @@ pub fn task_rows(trials: &[Trial], tolerance_deg: f64) -> Vec<TaskRow> {
 }
 
 /// Markdown table of the closed-loop task per object.
-pub fn task_table(trials: &[Trial], tolerance_deg: f64) -> String {
-    let mut s = format!("| object | trials | task run | failed (no final angle) | within {tolerance_deg}° of target (true angle) | final error median / p95 (°) | pushes median |\n|---|---|---|---|---|---|---|\n");
-    for r in task_rows(trials, tolerance_deg) {
+pub fn task_table(trials: &[Trial], tolerance: f64) -> String {
+    let mut s = format!("| object | trials | task run | failed (no final figure) | within {tolerance}° or {tolerance} px of target (truth) | final error median / p95 | pushes median |\n|---|---|---|---|---|---|---|\n");
+    for r in task_rows(trials, tolerance) {
+        let unit = match r.unit.as_str() {
+            "deg" => "°",
+            "px" => " px",
+            _ => " (° / px)",
+        };
         s += &format!(
-            "| {} | {} | {} | {} | {} ({:.0}%) | {} | {:.0} |\n",
+            "| {} | {} | {} | {} | {} ({:.0}%) | {}{} | {:.0} |\n",
             r.object,
             r.trials,
             r.task_run,
             r.failed,
             r.within_tolerance,
             r.within_tolerance_pct,
-            fmt_median_p95(r.final_error_deg),
+            fmt_median_p95(r.final_error),
+            if r.final_error.is_some() { unit } else { "" },
             r.pushes_median,
         );
     }

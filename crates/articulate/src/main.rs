@@ -50,6 +50,12 @@ enum Command {
         /// Target angle between the links, degrees.
         #[arg(long, default_value_t = 90.0)]
         angle: f64,
+        /// Target slide of a prismatic joint, pixels: its child's displacement along the axis since
+        /// the recording's first frame (the model's joint value). An object whose model has a
+        /// prismatic joint (the toy) is given the slide task, by default to the middle of the
+        /// range the exploration showed.
+        #[arg(long, value_name = "PX")]
+        slide: Option<f64>,
         /// Print one JSON object on stdout (what was simulated, learned and done; timings; output
         /// paths) instead of the human summary.
         #[arg(long)]
@@ -147,12 +153,18 @@ enum Command {
         /// First seed.
         #[arg(long, default_value_t = 0)]
         first_seed: u64,
-        /// Also run the closed-loop task (open to `--angle`) on the revolute objects.
+        /// Also run the closed-loop task: open to `--angle`, or, where the model has a prismatic
+        /// joint (the toy), slide it to `--slide`.
         #[arg(long)]
         task: bool,
         /// Target angle for `--task`, degrees.
         #[arg(long, default_value_t = 90.0)]
         angle: f64,
+        /// Target slide for `--task` on objects whose model has a prismatic joint (the toy),
+        /// pixels along the axis since the first frame; by default the middle of the range the
+        /// exploration showed.
+        #[arg(long, value_name = "PX")]
+        slide: Option<f64>,
         /// Explore: after the scene's exploratory push, choose further pushes (`adaptive`: where
         /// the model lacks evidence; `fixed`: the object's bodies in turn) and learn again after
         /// each; the table shows how many pushes the right model took.
@@ -169,17 +181,24 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Plan the push that brings a revolute joint of a learned scene to a target angle.
+    /// Plan the push that brings a revolute joint of a learned scene to a target angle, or a
+    /// prismatic one to a target slide.
     #[command(
-        after_help = "Examples:\n  articulate plan --joints stages/joints.bin --angle 90\n  articulate plan --joints stages/joints.bin --angle 90 --json"
+        after_help = "Examples:\n  articulate plan --joints stages/joints.bin --angle 90\n  articulate plan --joints stages/joints.bin --angle 90 --json\n  articulate plan --joints stages/joints.bin --slide 20"
     )]
+    #[command(group(clap::ArgGroup::new("target").required(true).args(["angle", "slide"])))]
     Plan {
         /// Joints file (from articulate-joints or `articulate run --keep`).
         #[arg(long)]
         joints: String,
-        /// Target angle between the links, degrees.
+        /// Target angle between the links of the most confident revolute joint, degrees.
         #[arg(long)]
-        angle: f64,
+        angle: Option<f64>,
+        /// Target slide of the most confident prismatic joint, pixels: its child's displacement
+        /// along the axis since the recording's first frame (the model's joint value; `lower` and
+        /// `upper` in the model are the range observed).
+        #[arg(long, value_name = "PX")]
+        slide: Option<f64>,
         /// Print the plan as one JSON object on stdout (joint, angles, push) instead of text.
         #[arg(long)]
         json: bool,
@@ -475,7 +494,7 @@ fn demo(
     out_dir: &Path,
     object: &str,
     seed: u64,
-    angle: f64,
+    task_target: eval::EvalTask,
     json_summary: bool,
     verbosity: &cli::Verbosity,
 ) -> Result<(), CliError> {
@@ -550,12 +569,12 @@ fn demo(
         },
     )?;
     // The task.
-    let outcome = task::reach_angle(
+    let outcome = task::reach(
         &mut scene,
         &recording.frames[0],
         &out.joints,
         &out.model,
-        angle.to_radians(),
+        task_target.target_for(&out.model),
         &task::TaskParams::default(),
     )?;
     let mut written = vec![
@@ -613,14 +632,18 @@ fn demo(
         v["total_s"] = json!(start.elapsed().as_secs_f64());
         return print_json(&v);
     }
+    let (unit, what) = match outcome.joint_kind {
+        "prismatic" => (" px", "slide of the prismatic joint"),
+        _ => ("°", "angle between the links"),
+    };
     let truth_txt = outcome
-        .true_deg
-        .map_or("unknown".into(), |d| format!("{d:.1}°"));
+        .true_value
+        .map_or("unknown".into(), |d| format!("{d:.1}{unit}"));
     println!(
-        "task: angle between the links {:.1}° -> {:.1}° measured, {truth_txt} true; target {:.1}° ({} pushes{})",
-        outcome.start_deg,
-        outcome.measured_deg,
-        outcome.target_deg,
+        "task: {what} {:.1}{unit} -> {:.1}{unit} measured, {truth_txt} true; target {:.1}{unit} ({} pushes{})",
+        outcome.start,
+        outcome.measured,
+        outcome.target,
         outcome.pushes.len(),
         outcome.reason.as_ref().map_or(String::new(), |r| format!("; stopped: {r}"))
     );
@@ -637,8 +660,19 @@ fn run(args: Args) -> Result<(), CliError> {
             object,
             seed,
             angle,
+            slide,
             json,
-        } => demo(&out, &object, seed, angle, json, &verbosity),
+        } => demo(
+            &out,
+            &object,
+            seed,
+            eval::EvalTask {
+                angle_rad: angle.to_radians(),
+                slide_px: slide,
+            },
+            json,
+            &verbosity,
+        ),
         Command::Run {
             frames,
             range,
@@ -793,6 +827,7 @@ fn run(args: Args) -> Result<(), CliError> {
             first_seed,
             task,
             angle,
+            slide,
             explore,
             pushes,
             trials: trials_file,
@@ -834,7 +869,10 @@ fn run(args: Args) -> Result<(), CliError> {
                     }
                 }
             };
-            let target = task.then_some(angle.to_radians());
+            let target = task.then_some(eval::EvalTask {
+                angle_rad: angle.to_radians(),
+                slide_px: slide,
+            });
             let trials = match explore {
                 Some(policy) => articulate::explore::run_explore_trials(
                     &objects,
@@ -868,8 +906,9 @@ fn run(args: Args) -> Result<(), CliError> {
                     "objects": eval::structure_rows(&trials),
                     "reliability": eval::reliability_rows(&trials),
                     "recordings": eval::recordings_rows(&trials),
-                    "task": task.then(|| eval::task_rows(&trials, TASK_TOLERANCE_DEG)),
+                    "task": task.then(|| eval::task_rows(&trials, TASK_TOLERANCE)),
                     "target_deg": task.then_some(angle),
+                    "target_slide_px": if task { json!(slide) } else { serde_json::Value::Null },
                     "seconds": start.elapsed().as_secs_f64(),
                     "trials_file": path_json(trials_file.as_deref()),
                 }));
@@ -886,7 +925,7 @@ fn run(args: Args) -> Result<(), CliError> {
                 );
             }
             if task {
-                text += &format!("\n{}", eval::task_table(&trials, TASK_TOLERANCE_DEG));
+                text += &format!("\n{}", eval::task_table(&trials, TASK_TOLERANCE));
             }
             text += &format!(
                 "\n{} trials in {:.1} s\n",
@@ -900,6 +939,7 @@ fn run(args: Args) -> Result<(), CliError> {
         Command::Plan {
             joints,
             angle,
+            slide,
             json,
         } => {
             let js: articulate_joints::JointSet =
@@ -910,6 +950,36 @@ fn run(args: Args) -> Result<(), CliError> {
             let name = |e| match e {
                 CliError::Input(m) => CliError::Input(format!("{}: {m}", cli::input_name(&joints))),
                 other => other,
+            };
+            let Some(angle) = angle else {
+                let (state, plan) =
+                    task::plan_slide_from_learned(&js, &model, slide).map_err(name)?;
+                let v = serde_json::to_value(&model).map_err(CliError::input)?;
+                let joint = &v["joints"][state.joint as usize];
+                let (parent, child) = (&joint["parent"], &joint["child"]);
+                if json {
+                    return print_json(&json!({
+                        "joints": cli::input_name(&joints),
+                        "joint": {"id": state.joint, "kind": "prismatic", "parent": parent, "child": child},
+                        "current_px": plan.current,
+                        "target_px": plan.target,
+                        "remaining_px": plan.displacement,
+                        "push": plan,
+                    }));
+                }
+                println!(
+                    "joint {} (prismatic; body {child} slides on body {parent}): the slide is at {:.1} px, target {:.1} px, {:.1} px to go",
+                    state.joint, plan.current, plan.target, plan.displacement
+                );
+                println!(
+                    "push body {child} at ({:.1}, {:.1}) px towards ({:.3}, {:.3}) for {:.1} px",
+                    plan.contact[0],
+                    plan.contact[1],
+                    plan.direction[0],
+                    plan.direction[1],
+                    plan.length_px
+                );
+                return Ok(());
             };
             let plan = task::plan_from_learned(&js, &model, angle.to_radians()).map_err(name)?;
             let (joint, root, pushed) = task::choose_joint(&model).ok_or_else(|| {
@@ -1022,7 +1092,8 @@ fn run(args: Args) -> Result<(), CliError> {
 
 /// `articulate eval --task`: a task succeeds when the true final angle is within this of the
 /// target, degrees.
-const TASK_TOLERANCE_DEG: f64 = 2.0;
+/// The task's accuracy target (issue 6): within 2° of the target angle, 2 px of the target slide.
+const TASK_TOLERANCE: f64 = 2.0;
 
 fn main() -> ExitCode {
     let args = Args::parse();

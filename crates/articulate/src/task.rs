@@ -1,11 +1,14 @@
 //! The paper's task in closed loop: bring a revolute joint to a target angle between its links
-//! (Katz & Brock 2008, §III-D and Fig. 6: "forming a 90° angle between the links").
+//! (Katz & Brock 2008, §III-D and Fig. 6: "forming a 90° angle between the links"), or a
+//! prismatic joint to a target slide.
 //!
-//! From the learned model the robot knows the two bodies, the pivot, and which body is the root.
-//! Each round it measures the current angle from the bodies' features, plans a push on the other
-//! body ([`articulate_plan::plan_revolute`]), executes it in the scene, tracks the body features
-//! through the push frames, updates the bodies' poses from their tracked features, and stops when
-//! the measured angle is within tolerance, or reports why it cannot go on.
+//! From the learned model the robot knows the two bodies, the pivot (or the axis), and which body
+//! is the root. Each round it measures the current configuration (the angle on the links' visible
+//! areas, [`reach_angle`]; the slide on the bodies' features, [`reach_slide`]), plans a push on
+//! the other body ([`articulate_plan::plan_revolute_shaped`], [`articulate_plan::plan_prismatic`]),
+//! executes it in the scene, tracks the body features through the push frames, updates the bodies'
+//! poses from their tracked features, and stops when the measured configuration is within
+//! tolerance, or reports why it cannot go on.
 
 use articulate_plan::{
     link_angle, plan_revolute, plan_revolute_shaped, rigid_fit, rotate_about, PlanParams, Push,
@@ -26,6 +29,8 @@ use articulate_model::Model;
 pub struct TaskParams {
     /// Stop when the measured angle is this close to the target (radians).
     pub tolerance_rad: f64,
+    /// Stop when the measured slide of a prismatic joint is this close to the target (pixels).
+    pub tolerance_px: f64,
     /// Most push rounds before giving up.
     pub max_rounds: u32,
     /// Frames rendered per push (the push is tracked through them).
@@ -38,9 +43,9 @@ pub struct TaskParams {
     /// Contacts tried for one push: when the fingertip would miss the link, the next-nearest
     /// feature of the pushed body is tried.
     pub contact_attempts: u32,
-    /// A push of at least 4 tolerances stalled when the joint turned, in the commanded direction,
-    /// by less than this fraction of the commanded rotation (the push moved the object, or
-    /// nothing, without turning the joint); the loop then pushes the other link (and gives up
+    /// A push of at least 4 tolerances stalled when the joint turned (or slid), in the commanded
+    /// direction, by less than this fraction of the command (the push moved the object, or
+    /// nothing, without moving the joint); the loop then pushes the other link (and gives up
     /// when both stall in turn).
     pub stall_fraction: f64,
     /// Planner parameters.
@@ -54,6 +59,7 @@ impl Default for TaskParams {
     fn default() -> Self {
         TaskParams {
             tolerance_rad: 0.3f64.to_radians(),
+            tolerance_px: 0.5,
             max_rounds: 10,
             frames_per_push: 12,
             withdraw_frames: 6,
@@ -66,19 +72,57 @@ impl Default for TaskParams {
     }
 }
 
-/// Outcome of the task.
+/// What the task brings a joint to.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub enum Target {
+    /// The angle between the links of the model's most confident revolute joint, radians.
+    Angle(f64),
+    /// The slide of the model's most confident prismatic joint: the child body's displacement
+    /// relative to its parent along the joint's axis, since the first frame of the learned
+    /// recording, pixels (the model's joint value, whose observed range is the joint's
+    /// `lower..upper`). `None`: the middle of that observed range.
+    Slide(Option<f64>),
+}
+
+impl Target {
+    /// `"revolute"` or `"prismatic"`: the kind of joint the target is for.
+    pub fn joint_kind(&self) -> &'static str {
+        match self {
+            Target::Angle(_) => "revolute",
+            Target::Slide(_) => "prismatic",
+        }
+    }
+
+    /// The unit of the outcome's figures: `"deg"` or `"px"`.
+    pub fn unit(&self) -> &'static str {
+        match self {
+            Target::Angle(_) => "deg",
+            Target::Slide(_) => "px",
+        }
+    }
+}
+
+/// Outcome of the task. The configuration figures (`target`, `measured`, `true_value`, `start`)
+/// are in `unit`: degrees for the angle between the links of a revolute joint, pixels for the
+/// slide of a prismatic one.
 #[derive(Clone, Debug, Serialize)]
 pub struct TaskOutcome {
-    /// Target angle between the links, degrees.
-    pub target_deg: f64,
-    /// Angle measured by the robot from its features at the end, degrees.
-    pub measured_deg: f64,
-    /// The true angle at the end (ground truth, same definition on the links' whole area), degrees.
-    pub true_deg: Option<f64>,
-    /// The true joint value at the end, degrees (0 = closed for the simulator's tools).
+    /// `"revolute"` or `"prismatic"`.
+    pub joint_kind: &'static str,
+    /// `"deg"` or `"px"`.
+    pub unit: &'static str,
+    /// Target configuration.
+    pub target: f64,
+    /// Configuration measured by the robot at the end.
+    pub measured: f64,
+    /// The true configuration at the end (ground truth, by the same definition: for an angle, on
+    /// the links' whole area).
+    pub true_value: Option<f64>,
+    /// The true joint value at the end, degrees, for a revolute joint (0 = closed for the
+    /// simulator's tools).
     pub joint_value_deg: Option<f64>,
-    /// Angle at the start (measured), degrees.
-    pub start_deg: f64,
+    /// Configuration at the start (measured).
+    pub start: f64,
     /// Pushes executed.
     pub pushes: Vec<Push>,
     /// Whether the robot believes it reached the target.
@@ -89,10 +133,10 @@ pub struct TaskOutcome {
     /// as commanded.
     pub open_loop_pushes: u32,
     /// Pixels of the visible area found for the root and the pushed link at the end (0: the angle
-    /// on that link was measured on its features).
+    /// on that link was measured on its features; always 0 for a slide).
     pub area_pixels: [u32; 2],
     /// Whether the loop ended pushing the model's root-side link (a push of the other one moved
-    /// the object without turning the joint).
+    /// the object without moving the joint).
     pub switched_link: bool,
     /// All frames of the task (for pictures).
     #[serde(skip)]
@@ -101,13 +145,19 @@ pub struct TaskOutcome {
 
 impl TaskOutcome {
     /// A task that could not start.
-    pub fn failed(target_rad: f64, reason: String) -> Self {
+    pub fn failed(target: Target, reason: String) -> Self {
+        let value = match target {
+            Target::Angle(a) => a.to_degrees(),
+            Target::Slide(d) => d.unwrap_or(f64::NAN),
+        };
         TaskOutcome {
-            target_deg: target_rad.to_degrees(),
-            measured_deg: f64::NAN,
-            true_deg: None,
+            joint_kind: target.joint_kind(),
+            unit: target.unit(),
+            target: value,
+            measured: f64::NAN,
+            true_value: None,
             joint_value_deg: None,
-            start_deg: f64::NAN,
+            start: f64::NAN,
             pushes: Vec::new(),
             open_loop_pushes: 0,
             area_pixels: [0, 0],
@@ -116,6 +166,11 @@ impl TaskOutcome {
             reason: Some(reason),
             frames: Vec::new(),
         }
+    }
+
+    /// How far the true end is from the target (degrees or pixels), when the truth scores it.
+    pub fn true_error(&self) -> Option<f64> {
+        self.true_value.map(|v| (v - self.target).abs())
     }
 }
 
@@ -428,6 +483,148 @@ pub fn link_touched(truth: &GroundTruth, k: usize, contact: [f64; 2]) -> Option<
         .find_map(|d| truth.link_under(k, contact[0] + d[0], contact[1] + d[1]))
 }
 
+/// Run the closed loop toward `target` (see [`reach_angle`] and [`reach_slide`]).
+pub fn reach(
+    scene: &mut Scene,
+    first_frame: &RgbImage,
+    joints: &JointSet,
+    model: &Model,
+    target: Target,
+    params: &TaskParams,
+) -> Result<TaskOutcome, CliError> {
+    match target {
+        Target::Angle(a) => reach_angle(scene, first_frame, joints, model, a, params),
+        Target::Slide(d) => reach_slide(scene, joints, model, d, params),
+    }
+}
+
+/// The features the manipulator must not cover, and the contact it tries for a push: the planned
+/// one, then (a contact that misses the link moves nothing, as a robot sees) the push planned on
+/// the next-nearest of `candidates`, up to `attempts`. `onto` moves a contact before it is tried
+/// (onto the middle of a visible area). Gives the link touched and the push.
+fn place_contact(
+    truth: &GroundTruth,
+    first: Push,
+    mut candidates: Vec<[f64; 2]>,
+    attempts: u32,
+    onto: impl Fn([f64; 2]) -> [f64; 2],
+    mut replan: impl FnMut(&[[f64; 2]]) -> Option<Push>,
+) -> Option<(usize, Push)> {
+    let k = truth.frame_count - 1;
+    let mut push = first;
+    for attempt in 0..attempts.max(1) {
+        if attempt > 0 {
+            push = replan(&candidates)?;
+        }
+        let feature = push.contact;
+        push.contact = onto(push.contact);
+        // (The fingertip itself may be resting there: look under it.)
+        if let Some(link) = link_touched(truth, k, push.contact) {
+            return Some((link, push));
+        }
+        candidates.retain(|p| *p != feature);
+        if candidates.len() < 2 {
+            return None;
+        }
+    }
+    None
+}
+
+/// Before-and-after positions of the features of one body still tracked after a push.
+type Tracked = (Vec<[f64; 2]>, Vec<[f64; 2]>);
+
+/// Track the features of two bodies from `last_frame` through `new_frames`. Points out of view are
+/// not tracked (the tracker refuses them; they follow their body). With `rescue`, a feature lost
+/// on the way (under the manipulator) is tracked once more in one step from `last_frame` to the
+/// last of `new_frames`, which must show the scene clear again: the manipulator has left, and the
+/// pyramid reaches the motion of a push.
+fn track_bodies(
+    last_frame: &RgbImage,
+    new_frames: &[RgbImage],
+    a: &[[f64; 2]],
+    b: &[[f64; 2]],
+    rescue: bool,
+) -> Result<(Tracked, Tracked), CliError> {
+    let track_params = TrackerParams {
+        redetect: false,
+        ..TrackerParams::default()
+    };
+    let track = |seeds: &[usize],
+                 frames: &[&RgbImage]|
+     -> Result<Vec<(usize, [f32; 2])>, CliError> {
+        let all: Vec<[f64; 2]> = a.iter().chain(b).copied().collect();
+        let (seeded, starts): (Vec<usize>, Vec<[f32; 2]>) = seeds
+            .iter()
+            .filter(|&&i| in_view(all[i], last_frame))
+            .map(|&i| (i, [all[i][0] as f32, all[i][1] as f32]))
+            .unzip();
+        if starts.is_empty() {
+            return Ok(Vec::new());
+        }
+        let mut tracker = Tracker::with_points(track_params.clone(), &gray(last_frame), &starts)
+            .map_err(CliError::input)?;
+        for f in frames {
+            tracker.step(&gray(f)).map_err(CliError::input)?;
+        }
+        Ok(tracker
+            .alive()
+            .map(|(id, p)| (seeded[id as usize], p))
+            .collect())
+    };
+    let everyone: Vec<usize> = (0..a.len() + b.len()).collect();
+    let frames: Vec<&RgbImage> = new_frames.iter().collect();
+    let mut alive: std::collections::BTreeMap<usize, [f32; 2]> =
+        track(&everyone, &frames)?.into_iter().collect();
+    if let (true, Some(clear)) = (rescue, new_frames.last()) {
+        let lost: Vec<usize> = everyone
+            .iter()
+            .copied()
+            .filter(|i| !alive.contains_key(i))
+            .collect();
+        alive.extend(track(&lost, &[clear])?);
+    }
+    let pairs = |pts: &[[f64; 2]], offset: usize| -> Tracked {
+        pts.iter()
+            .enumerate()
+            .filter_map(|(i, p)| {
+                alive
+                    .get(&(offset + i))
+                    .map(|q| (*p, [q[0] as f64, q[1] as f64]))
+            })
+            .unzip()
+    };
+    Ok((pairs(a, 0), pairs(b, a.len())))
+}
+
+/// The held body's motion over a push from its surviving features: a rigid fit (a translation
+/// from one feature, no motion from none: it is held by friction and the joint).
+fn held_motion((from, to): &Tracked) -> Rigid2 {
+    let still = Rigid2 {
+        theta: 0.0,
+        t: [0.0, 0.0],
+    };
+    match from.len() {
+        0 => still,
+        1 => Rigid2 {
+            theta: 0.0,
+            t: [to[0][0] - from[0][0], to[0][1] - from[0][1]],
+        },
+        _ => robust_rigid_fit(from, to).unwrap_or(still),
+    }
+}
+
+/// Whether the camera no longer sees what the configuration is measured on: `pivot` (if any) out
+/// of the image, or most features of either body.
+fn leaving_view(pivot: Option<[f64; 2]>, a: &[[f64; 2]], b: &[[f64; 2]], img: &RgbImage) -> bool {
+    let mostly_inside =
+        |pts: &[[f64; 2]]| 2 * pts.iter().filter(|p| in_view(**p, img)).count() > pts.len();
+    pivot.is_some_and(|p| !in_view(p, img)) || !mostly_inside(a) || !mostly_inside(b)
+}
+
+const LEAVING_VIEW: &str =
+    "the object is leaving the view (the pivot or most of a link is out of the image)";
+const BOTH_STALL: &str = "the joint does not move when either link is pushed (joint limit?)";
+
 /// Run the closed loop on `scene`, which has just recorded the exploration the model was learned
 /// from; `first_frame` is that exploration's first frame (the links' areas are found from their
 /// motion since).
@@ -453,24 +650,23 @@ pub fn reach_angle(
     let mut memory = AreaMemory::default();
     let mut shapes = link_shapes(first_frame, &last_frame, &state, area, &mut memory);
     let start = link_angle(&shapes.root, &shapes.pushed, state.pivot).map_err(CliError::input)?;
-    let track_params = TrackerParams {
-        redetect: false,
-        ..TrackerParams::default()
-    };
     let mut reached = false;
     // Whether the roles of the two links are exchanged (after a push that did not turn the joint).
     let mut swapped = false;
     let mut stalled_last = false;
     for _round in 0..params.max_rounds {
-        let push = match plan_revolute_shaped(
-            &state.root_points,
-            &state.pushed_points,
-            &shapes.root,
-            &shapes.pushed,
-            state.pivot,
-            target_rad,
-            &params.plan,
-        ) {
+        let plan = |pushed: &[[f64; 2]]| {
+            plan_revolute_shaped(
+                &state.root_points,
+                pushed,
+                &shapes.root,
+                &shapes.pushed,
+                state.pivot,
+                target_rad,
+                &params.plan,
+            )
+        };
+        let push = match plan(&state.pushed_points) {
             Ok(p) => p,
             Err(e) => {
                 reason = Some(format!("planning failed: {e}"));
@@ -482,46 +678,26 @@ pub fn reach_angle(
             reached = true;
             break;
         }
-        // The manipulator touches whichever link is under the contact point. A contact that
-        // misses the link (a feature at the outline, or one whose predicted place drifted off the
-        // link) would move nothing: the next-nearest feature is tried instead.
+        // The manipulator touches whichever link is under the contact point. A feature is a
+        // corner, often on the link's outline (a finger ring's inner rim): the fingertip goes to
+        // the middle of the visible area around it.
         let truth = scene.truth();
-        let k = truth.frame_count - 1;
-        let mut push = push;
-        let mut candidates = state.pushed_points.clone();
-        let mut touched = None;
-        for attempt in 0..params.contact_attempts.max(1) {
-            if attempt > 0 {
-                match plan_revolute_shaped(
-                    &state.root_points,
-                    &candidates,
-                    &shapes.root,
-                    &shapes.pushed,
-                    state.pivot,
-                    target_rad,
-                    &params.plan,
-                ) {
-                    Ok(p) => push = p,
-                    Err(_) => break,
-                }
-            }
-            let feature = push.contact;
-            // A feature is a corner, often on the link's outline (a finger ring's inner rim):
-            // the fingertip goes to the middle of the visible area around it.
+        let onto = |c: [f64; 2]| {
             if shapes.area_pixels[1] > 0 {
-                push.contact = onto_area(push.contact, &shapes.pushed, AREA_CELL_PX * 2.0);
+                onto_area(c, &shapes.pushed, AREA_CELL_PX * 2.0)
+            } else {
+                c
             }
-            // (The fingertip itself may be resting there: look under it.)
-            touched = link_touched(&truth, k, push.contact);
-            if touched.is_some() {
-                break;
-            }
-            candidates.retain(|p| *p != feature);
-            if candidates.len() < 2 {
-                break;
-            }
-        }
-        let Some(link) = touched else {
+        };
+        let placed = place_contact(
+            &truth,
+            push,
+            state.pushed_points.clone(),
+            params.contact_attempts,
+            onto,
+            |c| plan(c).ok(),
+        );
+        let Some((link, push)) = placed else {
             reason = Some("the planned contact point is not on a link".into());
             break;
         };
@@ -534,58 +710,14 @@ pub fn reach_angle(
                 params.frames_per_push,
             )
             .map_err(CliError::input)?;
+        let commanded = push.rotation;
         pushes.push(push);
         // Track the two bodies' features through the push.
         let (a_now, b_now, pivot) = (&state.root_points, &state.pushed_points, state.pivot);
-        // Points the rigid prediction puts out of view are not tracked; they follow their body.
-        let (seeded, starts): (Vec<u32>, Vec<[f32; 2]>) = a_now
-            .iter()
-            .chain(b_now)
-            .map(|p| [p[0] as f32, p[1] as f32])
-            .enumerate()
-            .filter(|(_, p)| in_view([p[0] as f64, p[1] as f64], &last_frame))
-            .map(|(i, p)| (i as u32, p))
-            .unzip();
-        let mut tracker = Tracker::with_points(track_params.clone(), &gray(&last_frame), &starts)
-            .map_err(CliError::input)?;
-        for f in &new_frames {
-            tracker.step(&gray(f)).map_err(CliError::input)?;
-        }
-        let alive: std::collections::BTreeMap<u32, [f32; 2]> = tracker
-            .alive()
-            .map(|(id, p)| (seeded[id as usize], p))
-            .collect();
-        let na = a_now.len();
-        let pairs = |pts: &[[f64; 2]], offset: usize| -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
-            pts.iter()
-                .enumerate()
-                .filter_map(|(i, p)| {
-                    alive
-                        .get(&((offset + i) as u32))
-                        .map(|q| (*p, [q[0] as f64, q[1] as f64]))
-                })
-                .unzip()
-        };
-        // The held body: a rigid fit from its surviving features (a translation from one, no
-        // motion from none: it is held by friction and the joint).
-        let (sa, da) = pairs(a_now, 0);
-        let ta = match sa.len() {
-            0 => articulate_plan::Rigid2 {
-                theta: 0.0,
-                t: [0.0, 0.0],
-            },
-            1 => articulate_plan::Rigid2 {
-                theta: 0.0,
-                t: [da[0][0] - sa[0][0], da[0][1] - sa[0][1]],
-            },
-            _ => robust_rigid_fit(&sa, &da).unwrap_or(articulate_plan::Rigid2 {
-                theta: 0.0,
-                t: [0.0, 0.0],
-            }),
-        };
+        let (held, (sb, db)) = track_bodies(&last_frame, &new_frames, a_now, b_now, false)?;
+        let ta = held_motion(&held);
         // The pushed body moves relative to the held one about the pivot only (the learned joint),
         // so each surviving feature measures the joint's rotation; the median resists outliers.
-        let (sb, db) = pairs(b_now, na);
         let new_pivot = ta.apply(pivot);
         let mut turns: Vec<f64> = sb
             .iter()
@@ -598,7 +730,6 @@ pub fn reach_angle(
                     - std::f64::consts::PI
             })
             .collect();
-        let commanded = pushes.last().map_or(0.0, |p: &Push| p.rotation);
         let (turn, stalled) = if turns.len() < params.min_features.min(b_now.len()) {
             // The manipulator covered the whole pushed body: take the commanded rotation (open
             // loop for this push); the next push re-measures from freshly seeded features.
@@ -635,9 +766,7 @@ pub fn reach_angle(
             // The push moved the object without turning the joint: that link is held by more
             // than the joint (the object's heavy part, or a joint limit). Push the other side.
             if stalled_last {
-                reason = Some(
-                    "the joint does not turn when either link is pushed (joint limit?)".into(),
-                );
+                reason = Some(BOTH_STALL.into());
                 break;
             }
             std::mem::swap(&mut state.root_points, &mut state.pushed_points);
@@ -649,17 +778,13 @@ pub fn reach_angle(
         shapes = link_shapes(first_frame, &last_frame, &state, area, &mut memory);
         // The angle is measured on what the camera sees: once the pivot or most of a link has
         // left the view, the measurement no longer stands for the links.
-        let mostly_inside = |pts: &[[f64; 2]]| {
-            2 * pts.iter().filter(|p| in_view(**p, &last_frame)).count() > pts.len()
-        };
-        if !in_view(state.pivot, &last_frame)
-            || !mostly_inside(&state.root_points)
-            || !mostly_inside(&state.pushed_points)
-        {
-            reason = Some(
-                "the object is leaving the view (the pivot or most of a link is out of the image)"
-                    .into(),
-            );
+        if leaving_view(
+            Some(state.pivot),
+            &state.root_points,
+            &state.pushed_points,
+            &last_frame,
+        ) {
+            reason = Some(LEAVING_VIEW.into());
             break;
         }
     }
@@ -674,25 +799,25 @@ pub fn reach_angle(
     let truth = scene.truth();
     // The true joint: the one whose links lie under the two bodies' features now.
     let k = truth.frame_count - 1;
-    let la = majority_link(&truth, k, &state.root_points);
-    let lb = majority_link(&truth, k, &state.pushed_points);
+    let joint = true_joint(&truth, k, &state.root_points, &state.pushed_points);
     // The true angle: the same definition (principal axes about the pivot) on the links' whole
     // area; and the joint value (0 = closed for the simulator's tools).
-    let joint = truth.joints.iter().position(|j| {
-        (Some(j.parent), Some(j.child)) == (la, lb) || (Some(j.parent), Some(j.child)) == (lb, la)
-    });
     let true_deg = joint
+        .map(|(j, _)| j)
         .and_then(|j| true_angle(&truth, j, k))
         .map(f64::to_degrees);
     let joint_value_deg = joint
-        .and_then(|j| truth.joints[j].values.get(k))
+        .and_then(|(j, _)| truth.joints[j].values.get(k))
         .map(|v| v.to_degrees());
+    let target = Target::Angle(target_rad);
     Ok(TaskOutcome {
-        target_deg: target_rad.to_degrees(),
-        measured_deg: measured.to_degrees(),
-        true_deg,
+        joint_kind: target.joint_kind(),
+        unit: target.unit(),
+        target: target_rad.to_degrees(),
+        measured: measured.to_degrees(),
+        true_value: true_deg,
         joint_value_deg,
-        start_deg: start.to_degrees(),
+        start: start.to_degrees(),
         pushes,
         open_loop_pushes,
         area_pixels: shapes.area_pixels,
@@ -701,6 +826,374 @@ pub fn reach_angle(
         reason: if reached { None } else { reason },
         frames: frames_all,
     })
+}
+
+/// The true joint between the links under two bodies' features in `frame`, and the truth's
+/// links in the bodies' order.
+fn true_joint(
+    truth: &GroundTruth,
+    frame: usize,
+    a: &[[f64; 2]],
+    b: &[[f64; 2]],
+) -> Option<(usize, [usize; 2])> {
+    let la = majority_link(truth, frame, a)?;
+    let lb = majority_link(truth, frame, b)?;
+    truth
+        .joints
+        .iter()
+        .position(|j| (j.parent, j.child) == (la, lb) || (j.parent, j.child) == (lb, la))
+        .map(|j| (j, [la, lb]))
+}
+
+/// A prismatic joint's state at the end of the learned scene: its parent's and child's feature
+/// positions in the first frame and now, and the axis in the first frame.
+pub struct SlideState {
+    /// The joint's id in the model.
+    pub joint: u32,
+    /// Parent body features in the first frame.
+    pub parent_first: Vec<[f64; 2]>,
+    /// Child body features in the first frame.
+    pub child_first: Vec<[f64; 2]>,
+    /// Parent body features now, in the order of `parent_first`.
+    pub parent_now: Vec<[f64; 2]>,
+    /// Child body features now.
+    pub child_now: Vec<[f64; 2]>,
+    /// Unit axis of the slide in the first frame (the model's).
+    pub axis_first: [f64; 2],
+    /// The slide's observed range in the learned scene, pixels (the model's `lower`, `upper`).
+    pub range: [f64; 2],
+}
+
+impl SlideState {
+    /// The parent's motion from the first frame to now.
+    fn parent_motion(&self) -> Option<Rigid2> {
+        robust_rigid_fit(&self.parent_first, &self.parent_now)
+    }
+
+    /// The slide now: the child's displacement relative to the parent along the axis since the
+    /// first frame (its features' centroid, seen from the parent's first-frame pose), pixels.
+    pub fn slide(&self) -> Option<f64> {
+        let m = self.parent_motion()?.inverse();
+        let (c_now, c_first) = (mean(&self.child_now), mean(&self.child_first));
+        let c = m.apply(c_now);
+        let u = self.axis_first;
+        Some((c[0] - c_first[0]) * u[0] + (c[1] - c_first[1]) * u[1])
+    }
+
+    /// The axis now (turned with the parent).
+    fn axis_now(&self) -> [f64; 2] {
+        let theta = self.parent_motion().map_or(0.0, |m| m.theta);
+        let (s, c) = theta.sin_cos();
+        let u = self.axis_first;
+        [c * u[0] - s * u[1], s * u[0] + c * u[1]]
+    }
+}
+
+fn mean(p: &[[f64; 2]]) -> [f64; 2] {
+    let n = p.len().max(1) as f64;
+    let s = p.iter().fold([0.0, 0.0], |a, q| [a[0] + q[0], a[1] + q[1]]);
+    [s[0] / n, s[1] / n]
+}
+
+/// The most confident prismatic joint of the model and its bodies' state at the end of the
+/// learned scene.
+pub fn slide_state(joints: &JointSet, model: &Model) -> Result<SlideState, CliError> {
+    let v = serde_json::to_value(model).map_err(CliError::input)?;
+    let joint = v["joints"]
+        .as_array()
+        .and_then(|js| {
+            js.iter()
+                .filter(|j| j["kind"] == "prismatic")
+                .max_by(|a, b| {
+                    let c = |j: &serde_json::Value| j["confidence"].as_f64().unwrap_or(0.0);
+                    c(a).total_cmp(&c(b))
+                })
+        })
+        .cloned()
+        .ok_or_else(|| CliError::Input("the model has no prismatic joint to act on".into()))?;
+    let num = |k: &str| joint[k].as_f64();
+    let body = |k: &str| joint[k].as_u64().map(|b| b as u32);
+    let (Some(id), Some(parent), Some(child)) = (body("id"), body("parent"), body("child")) else {
+        return Err(CliError::Input(
+            "the prismatic joint lacks its bodies".into(),
+        ));
+    };
+    let axis = [
+        joint["axis"][0].as_f64().unwrap_or(f64::NAN),
+        joint["axis"][1].as_f64().unwrap_or(f64::NAN),
+    ];
+    let n = axis[0].hypot(axis[1]);
+    if n.is_nan() || n <= 1e-9 {
+        return Err(CliError::Input("the prismatic joint has no axis".into()));
+    }
+    let last = joints.bodies.graph.frames as usize - 1;
+    Ok(SlideState {
+        joint: id,
+        parent_first: body_points(joints, parent, 0),
+        child_first: body_points(joints, child, 0),
+        parent_now: body_points(joints, parent, last),
+        child_now: body_points(joints, child, last),
+        axis_first: [axis[0] / n, axis[1] / n],
+        range: [
+            num("lower").unwrap_or(f64::NAN),
+            num("upper").unwrap_or(f64::NAN),
+        ],
+    })
+}
+
+/// Plan the first push of a slide toward `target_px` (`None`: the middle of the observed range)
+/// from a learned scene (no execution).
+pub fn plan_slide_from_learned(
+    joints: &JointSet,
+    model: &Model,
+    target_px: Option<f64>,
+) -> Result<(SlideState, Push), CliError> {
+    let s = slide_state(joints, model)?;
+    let target = target_px.unwrap_or(0.5 * (s.range[0] + s.range[1]));
+    let current = s
+        .slide()
+        .ok_or_else(|| CliError::Input("the slide's parent has too few features".into()))?;
+    let push = articulate_plan::plan_prismatic(
+        &s.child_now,
+        &s.parent_now,
+        s.axis_now(),
+        current,
+        target,
+        &PlanParams::default(),
+    )
+    .map_err(CliError::input)?;
+    Ok((s, push))
+}
+
+/// Run the closed loop on a prismatic joint: bring the slide (see [`Target::Slide`]) to
+/// `target_px`, or to the middle of its observed range. As [`reach_angle`]: each round measures
+/// the slide from the bodies' features, pushes the child along the axis
+/// ([`articulate_plan::plan_prismatic`]), tracks both bodies through the push, and updates their
+/// features: the parent by its rigid fit, the child by the median slide of its features along the
+/// axis (the learned joint allows nothing else). A push that does not move the joint (it slid the
+/// whole object) hands over to the parent, pushed the other way.
+pub fn reach_slide(
+    scene: &mut Scene,
+    joints: &JointSet,
+    model: &Model,
+    target_px: Option<f64>,
+    params: &TaskParams,
+) -> Result<TaskOutcome, CliError> {
+    let mut state = slide_state(joints, model)?;
+    let target = target_px.unwrap_or(0.5 * (state.range[0] + state.range[1]));
+    if !target.is_finite() {
+        return Err(CliError::Input(
+            "the slide target is not finite (no observed range?)".into(),
+        ));
+    }
+    let measure = |s: &SlideState| {
+        s.slide()
+            .ok_or_else(|| CliError::Input("the slide's parent has too few features".into()))
+    };
+    let mut pushes = Vec::new();
+    let mut open_loop_pushes = 0u32;
+    let mut reason = None;
+    let mut frames_all = scene.withdraw(params.withdraw_frames);
+    let mut last_frame = frames_all
+        .last()
+        .cloned()
+        .unwrap_or_else(|| scene.render_current());
+    let start = measure(&state)?;
+    let mut reached = false;
+    // Whether the parent is pushed (after pushes of the child that did not move the joint).
+    let mut swapped = false;
+    // Contacts on the pushed body whose push did not move the joint, and the bodies given up on
+    // since the joint last moved.
+    let mut stalled_at: Vec<[f64; 2]> = Vec::new();
+    let mut given_up = 0;
+    for _round in 0..params.max_rounds {
+        let current = measure(&state)?;
+        if (target - current).abs() <= params.tolerance_px {
+            reached = true;
+            break;
+        }
+        // The slide is the child's displacement relative to the parent along u, which is also
+        // the parent's relative to the child along -u: pushing the parent along -u slides it on.
+        let sign = if swapped { -1.0 } else { 1.0 };
+        let u = state.axis_now();
+        let axis = [sign * u[0], sign * u[1]];
+        let (pushed, held) = if swapped {
+            (&state.parent_now, &state.child_now)
+        } else {
+            (&state.child_now, &state.parent_now)
+        };
+        let plan = |pts: &[[f64; 2]]| {
+            articulate_plan::plan_prismatic(pts, held, axis, current, target, &params.plan)
+        };
+        // Away from a contact that stalled (it may have landed on another part lying over the
+        // body, a link hinged to it): the fingertip's reach, the arm's half-width.
+        let away: Vec<[f64; 2]> = pushed
+            .iter()
+            .filter(|p| {
+                stalled_at
+                    .iter()
+                    .all(|c| (p[0] - c[0]).hypot(p[1] - c[1]) > params.plan.arm_half_width_px)
+            })
+            .copied()
+            .collect();
+        let pushed = if away.len() >= 2 { &away } else { pushed };
+        let push = match plan(pushed) {
+            Ok(p) => p,
+            Err(e) => {
+                reason = Some(format!("planning failed: {e}"));
+                break;
+            }
+        };
+        let truth = scene.truth();
+        let placed = place_contact(
+            &truth,
+            push,
+            pushed.clone(),
+            params.contact_attempts,
+            |c| c,
+            |c| plan(c).ok(),
+        );
+        let Some((link, push)) = placed else {
+            reason = Some("the planned contact point is not on a link".into());
+            break;
+        };
+        let new_frames = scene
+            .push(
+                link,
+                push.contact,
+                push.direction,
+                push.length_px,
+                params.frames_per_push,
+            )
+            .map_err(CliError::input)?;
+        // The pushed body's motion this push commands, along u.
+        let moved_command = sign * push.step;
+        pushes.push(push);
+        let (held, moved) = if swapped {
+            (&state.child_now, &state.parent_now)
+        } else {
+            (&state.parent_now, &state.child_now)
+        };
+        // The manipulator leaves before the features are tracked to the end: those it covered
+        // are found again in the clear frame.
+        let back = scene.withdraw(params.withdraw_frames);
+        let through: Vec<RgbImage> = new_frames.iter().chain(&back).cloned().collect();
+        let (held_pairs, (sm, dm)) = track_bodies(&last_frame, &through, held, moved, true)?;
+        let th = held_motion(&held_pairs);
+        let (s, c) = th.theta.sin_cos();
+        let u_new = [c * u[0] - s * u[1], s * u[0] + c * u[1]];
+        // The moved body slides along the axis relative to the held one: each surviving feature
+        // measures the slide; the median resists outliers.
+        let mut slides: Vec<f64> = sm
+            .iter()
+            .zip(&dm)
+            .map(|(p, q)| {
+                let h = th.apply(*p);
+                (q[0] - h[0]) * u_new[0] + (q[1] - h[1]) * u_new[1]
+            })
+            .collect();
+        let (slide, stalled) = if slides.len() < params.min_features.min(moved.len()) {
+            open_loop_pushes += 1;
+            (moved_command, false)
+        } else {
+            slides.sort_by(|x, y| x.total_cmp(y));
+            let slide = slides[slides.len() / 2];
+            // Slides are measured to a tenth of a pixel: a command of two tolerances is clear.
+            let clear = moved_command.abs() >= 2.0 * params.tolerance_px;
+            (
+                slide,
+                clear
+                    && slide * moved_command.signum() < params.stall_fraction * moved_command.abs(),
+            )
+        };
+        let held_new: Vec<[f64; 2]> = held.iter().map(|&p| th.apply(p)).collect();
+        let moved_new: Vec<[f64; 2]> = moved
+            .iter()
+            .map(|&p| {
+                let h = th.apply(p);
+                [h[0] + slide * u_new[0], h[1] + slide * u_new[1]]
+            })
+            .collect();
+        if swapped {
+            state.child_now = held_new;
+            state.parent_now = moved_new;
+        } else {
+            state.parent_now = held_new;
+            state.child_now = moved_new;
+        }
+        frames_all.extend(new_frames);
+        if let Some(f) = back.last().or(frames_all.last()) {
+            last_frame = f.clone();
+        }
+        frames_all.extend(back);
+        if stalled {
+            // Another contact on the same body first; then the other body (this one slid the
+            // whole object: it is held by more than the joint); then give up.
+            if stalled_at.is_empty() {
+                stalled_at.push(pushes.last().map_or([f64::NAN; 2], |p: &Push| p.contact));
+            } else {
+                given_up += 1;
+                if given_up >= 2 {
+                    reason = Some(BOTH_STALL.into());
+                    break;
+                }
+                stalled_at.clear();
+                swapped = !swapped;
+            }
+        } else {
+            stalled_at.clear();
+            given_up = 0;
+        }
+        if leaving_view(None, &state.parent_now, &state.child_now, &last_frame) {
+            reason = Some(LEAVING_VIEW.into());
+            break;
+        }
+    }
+    if !reached && reason.is_none() {
+        reason = Some(format!(
+            "not within tolerance after {} pushes (joint limit?)",
+            params.max_rounds
+        ));
+    }
+    let measured = measure(&state)?;
+    let truth = scene.truth();
+    let k = truth.frame_count - 1;
+    let true_value = true_joint(&truth, k, &state.parent_now, &state.child_now)
+        .map(|(_, links)| true_slide(&truth, links, k, state.axis_first));
+    let t = Target::Slide(Some(target));
+    Ok(TaskOutcome {
+        joint_kind: t.joint_kind(),
+        unit: t.unit(),
+        target,
+        measured,
+        true_value,
+        joint_value_deg: None,
+        start,
+        pushes,
+        open_loop_pushes,
+        area_pixels: [0, 0],
+        switched_link: swapped,
+        reached,
+        reason: if reached { None } else { reason },
+        frames: frames_all,
+    })
+}
+
+/// The true slide of link `links[1]` relative to `links[0]` along `axis_first` (first-frame
+/// image coordinates) from the first frame to `frame`: the child's origin seen from the parent,
+/// the same definition the robot measures on the features' centroid (on a slide every point of
+/// the child moves alike).
+pub fn true_slide(
+    truth: &GroundTruth,
+    links: [usize; 2],
+    frame: usize,
+    axis_first: [f64; 2],
+) -> f64 {
+    let (pa, pb) = (&truth.links[links[0]].poses, &truth.links[links[1]].poses);
+    let seen = |f: usize| pa[f].inverse().apply(pb[f].apply([0.0, 0.0]));
+    let (x0, xk) = (seen(0), seen(frame));
+    let d = pa[0].rotate([xk[0] - x0[0], xk[1] - x0[1]]);
+    d[0] * axis_first[0] + d[1] * axis_first[1]
 }
 
 /// Whether `p` lies in `img` (pixel centres from 0 to size - 1), as the tracker accepts seeds.

@@ -1,4 +1,4 @@
-//! `--json` on `articulate run`, `demo`, `plan` and `eval`: one JSON object on stdout instead of
+//! `--json` on `articulate run`, `demo`, `plan` (an angle and a slide) and `eval`: one JSON object on stdout instead of
 //! the human summary, whose figures are those of the model file, the simulator's ground truth and
 //! the trials file.
 
@@ -129,6 +129,98 @@ fn run_json_matches_the_model_file() {
         text.starts_with("joint ") && text.contains("push body"),
         "{text}"
     );
+    // The scissors have no prismatic joint: a slide target is an error naming the file.
+    let o = common::run(
+        "articulate",
+        &[
+            "plan",
+            "--joints",
+            keep.join("joints.bin").to_str().unwrap(),
+            "--slide",
+            "5",
+        ],
+        None,
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        o.status.code() == Some(1) && err.contains("joints.bin") && err.contains("prismatic"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn plan_json_for_a_slide_of_the_toy() {
+    let dir = common::temp_dir("json-plan-slide");
+    let frames = dir.join("frames");
+    let keep = dir.join("keep");
+    let o = common::run(
+        "articulate",
+        &[
+            "sim",
+            "--object",
+            "toy",
+            "--seed",
+            "1",
+            "--out",
+            frames.to_str().unwrap(),
+        ],
+        None,
+    );
+    common::assert_ok(&o, "articulate sim");
+    let model = dir.join("model.json");
+    let o = common::run(
+        "articulate",
+        &[
+            "run",
+            frames.to_str().unwrap(),
+            "-o",
+            model.to_str().unwrap(),
+            "--keep",
+            keep.to_str().unwrap(),
+        ],
+        None,
+    );
+    common::assert_ok(&o, "articulate run");
+    let m = read_json(&model);
+    let p = json_of(&[
+        "plan",
+        "--joints",
+        keep.join("joints.bin").to_str().unwrap(),
+        "--slide",
+        "10",
+        "--json",
+    ]);
+    let j = &m["joints"][p["joint"]["id"].as_u64().unwrap() as usize];
+    assert_eq!(j["kind"], "prismatic");
+    assert_eq!(
+        (&p["joint"]["parent"], &p["joint"]["child"]),
+        (&j["parent"], &j["child"])
+    );
+    // The slide now is where the exploration left it: an end of the observed range.
+    let current = f(&p["current_px"]);
+    let near_end = (current - f(&j["lower"]))
+        .abs()
+        .min((current - f(&j["upper"])).abs());
+    assert!(
+        near_end < 1.0,
+        "slide {current} px, range {} .. {}",
+        j["lower"],
+        j["upper"]
+    );
+    assert!((f(&p["target_px"]) - 10.0).abs() < 1e-12);
+    assert!((f(&p["remaining_px"]) - (10.0 - current)).abs() < 1e-9);
+    // The push runs along the axis (turned by at most the base's turn in the exploration).
+    let push = &p["push"];
+    let along =
+        f(&push["direction"][0]) * f(&j["axis"][0]) + f(&push["direction"][1]) * f(&j["axis"][1]);
+    assert!(
+        along.abs() > 0.95,
+        "push direction {} against axis {}",
+        push["direction"],
+        j["axis"]
+    );
+    assert!((f(&push["length_px"]) - (10.0 - current).abs().min(40.0)).abs() < 1e-9);
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -153,7 +245,9 @@ fn demo_json_matches_the_ground_truth() {
     // The model written is the one summarised.
     assert_eq!(v["joints"], read_json(&out.join("model.json"))["joints"]);
     // The task's figures; the files it lists exist.
-    assert!((f(&v["task"]["target_deg"]) - 90.0).abs() < 1e-9);
+    assert_eq!(v["task"]["unit"], "deg");
+    assert_eq!(v["task"]["joint_kind"], "revolute");
+    assert!((f(&v["task"]["target"]) - 90.0).abs() < 1e-9);
     assert!(v["task"]["pushes"].is_array());
     for (k, p) in v["outputs"].as_object().unwrap() {
         let p = Path::new(p.as_str().unwrap());

@@ -1,19 +1,30 @@
 //! The closed-loop task against ground truth: after learning a simulated push, the robot brings
 //! the angle between the links to 90° and the simulator's true angle (principal axes of the links'
-//! whole area about the pivot, `articulate::task::true_angle`) must end within 2° of it.
+//! whole area about the pivot, `articulate::task::true_angle`) must end within 2° of it; or it
+//! brings a prismatic joint's slide to a target and the true slide (`articulate::task::true_slide`)
+//! must end within 2 px of it.
 //!
 //! Seeds: the demo's (scissors 1); stapler 8, where the link the model calls pushed is the
 //! object's heavy part, so pushing it slides the whole stapler and the loop must push the other
 //! link; scissors 23, where the exposure changes between the first frame and the task, so the
 //! links' areas are found only with the light compensated. On the demo's scissors the features
 //! sit on the finger rings' rims, off the links' axes: the angle on them alone ends 4° off.
+//! Slides: the toy's seed 4, whose model calls the board the slide's child (pushing it slides the
+//! whole toy, and a second contact lands on the arm hinged on the slider: the loop must try
+//! another contact, then the other body); seed 20, where the arm covers every feature of the held
+//! body during the push (they are found again once it has left); the caliper (a prismatic-only
+//! scene) to an explicit target.
 
 use articulate::eval::{learn_frames, scene_spec};
 use articulate::pipeline::PipelineParams;
-use articulate::task::{reach_angle, TaskOutcome, TaskParams};
+use articulate::task::{reach, Target, TaskOutcome, TaskParams};
 use articulate_sim::Scene;
 
 fn task(object: &str, seed: u64, params: &TaskParams) -> TaskOutcome {
+    task_to(object, seed, Target::Angle(90f64.to_radians()), params)
+}
+
+fn task_to(object: &str, seed: u64, target: Target, params: &TaskParams) -> TaskOutcome {
     let spec = scene_spec(object).expect("known object");
     let mut scene = Scene::new(&spec, seed).expect("scene");
     let frames = scene.explore().expect("exploration");
@@ -24,26 +35,32 @@ fn task(object: &str, seed: u64, params: &TaskParams) -> TaskOutcome {
         &PipelineParams::default(),
     )
     .expect("pipeline");
-    reach_angle(
+    reach(
         &mut scene,
         &frames[0],
         &out.joints,
         &out.model,
-        90f64.to_radians(),
+        target,
         params,
     )
     .expect("task runs")
 }
 
 fn error_from_truth_deg(t: &TaskOutcome) -> f64 {
-    (t.true_deg.expect("the truth scores the end") - t.target_deg).abs()
+    assert_eq!(t.unit, "deg");
+    t.true_error().expect("the truth scores the end")
+}
+
+fn error_from_truth_px(t: &TaskOutcome) -> f64 {
+    assert_eq!((t.joint_kind, t.unit), ("prismatic", "px"));
+    t.true_error().expect("the truth scores the end")
 }
 
 #[test]
 fn the_demo_scissors_open_to_90_degrees() {
     let t = task("scissors", 1, &TaskParams::default());
     assert!(t.reached, "{:?}", t.reason);
-    assert!(error_from_truth_deg(&t) <= 2.0, "true {:?}", t.true_deg);
+    assert!(error_from_truth_deg(&t) <= 2.0, "true {:?}", t.true_value);
     // Both links' angles came from their visible areas.
     assert!(
         t.area_pixels.iter().all(|&n| n > 500),
@@ -57,7 +74,7 @@ fn a_push_that_slides_the_object_makes_the_loop_push_the_other_link() {
     let t = task("stapler", 8, &TaskParams::default());
     assert!(t.switched_link);
     assert!(t.reached, "{:?}", t.reason);
-    assert!(error_from_truth_deg(&t) <= 2.0, "true {:?}", t.true_deg);
+    assert!(error_from_truth_deg(&t) <= 2.0, "true {:?}", t.true_value);
 }
 
 #[test]
@@ -68,7 +85,7 @@ fn a_change_of_exposure_does_not_hide_the_links_areas() {
         "{:?}",
         t.area_pixels
     );
-    assert!(error_from_truth_deg(&t) <= 2.0, "true {:?}", t.true_deg);
+    assert!(error_from_truth_deg(&t) <= 2.0, "true {:?}", t.true_value);
 }
 
 #[test]
@@ -79,4 +96,53 @@ fn an_object_pushed_out_of_view_is_reported_not_reached() {
     assert!(!t.reached);
     let reason = t.reason.unwrap_or_default();
     assert!(reason.contains("leaving the view"), "{reason}");
+}
+
+#[test]
+fn the_toy_slides_to_the_middle_of_its_range_even_when_the_model_has_it_the_wrong_way_round() {
+    let t = task_to("toy", 4, Target::Slide(None), &TaskParams::default());
+    assert!(t.reached, "{:?}", t.reason);
+    assert!(
+        t.switched_link,
+        "the board is the model's child: pushing it moves the whole toy"
+    );
+    assert!(
+        error_from_truth_px(&t) <= 2.0,
+        "true {:?}, target {}",
+        t.true_value,
+        t.target
+    );
+    // The middle of the observed range: half-way back from where the exploration left it.
+    assert!(
+        (t.start - 2.0 * t.target).abs() < 3.0,
+        "start {} target {}",
+        t.start,
+        t.target
+    );
+}
+
+#[test]
+fn features_the_arm_covered_during_a_slide_are_found_again() {
+    let t = task_to("toy", 20, Target::Slide(None), &TaskParams::default());
+    assert!(t.reached, "{:?}", t.reason);
+    assert!(
+        error_from_truth_px(&t) <= 2.0,
+        "true {:?}, target {}",
+        t.true_value,
+        t.target
+    );
+}
+
+#[test]
+fn a_caliper_slides_to_a_given_displacement() {
+    let target = 12.0;
+    let t = task_to(
+        "caliper",
+        0,
+        Target::Slide(Some(target)),
+        &TaskParams::default(),
+    );
+    assert!(t.reached, "{:?}", t.reason);
+    assert_eq!(t.target, target);
+    assert!(error_from_truth_px(&t) <= 2.0, "true {:?}", t.true_value);
 }

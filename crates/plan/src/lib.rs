@@ -364,10 +364,19 @@ pub(crate) fn under_arm(
         || (along >= 0.0 && along <= params.arm_length_px && across <= params.arm_half_width_px)
 }
 
-/// Plan a push along a prismatic axis that changes the displacement of body `b` relative to body
-/// `a` by `displacement` pixels (positive along `axis`).
+/// Plan a push along a prismatic axis that brings the displacement of body `b` relative to the
+/// body it slides on from `current` to `target` pixels (positive along `axis`).
+///
+/// The contact is one of `b`'s features in the inner half of the body (those nearest its
+/// centroid): on the link (a point between features may not be), near its middle (a push
+/// off-centre turns the link against its joint), and away from its ends, where a feature often
+/// sits on the outline and a fingertip there can land on the part it slides in. Among those, the
+/// one whose push leaves the fewest features of `b` and of `others` (the body it slides on) under
+/// the manipulator's arm, which lies behind the contact along the push; then the nearest the
+/// centroid.
 pub fn plan_prismatic(
     b: &[[f64; 2]],
+    others: &[[f64; 2]],
     axis: [f64; 2],
     current: f64,
     target: f64,
@@ -391,12 +400,30 @@ pub fn plan_prismatic(
     let u = [axis[0] / norm, axis[1] / norm];
     let displacement = target - current;
     let step = displacement.clamp(-params.max_step_px, params.max_step_px);
-    // Push from behind the link's centre along the axis.
-    let c = centroid(b);
-    let s = step.signum();
+    let s = if step < 0.0 { -1.0 } else { 1.0 };
     let direction = [u[0] * s, u[1] * s];
+    if !finite(others) {
+        return Err(PlanError::NonFinite("features, axis or target"));
+    }
+    let c = centroid(b);
+    let from_centre = |r: &[f64; 2]| (r[0] - c[0]).hypot(r[1] - c[1]);
+    let mut radii: Vec<f64> = b.iter().map(from_centre).collect();
+    radii.sort_by(|x, y| x.total_cmp(y));
+    let inner = radii[radii.len() / 2];
+    let covered = |contact: [f64; 2]| {
+        b.iter()
+            .chain(others)
+            .filter(|q| **q != contact && under_arm(**q, contact, direction, params))
+            .count()
+    };
+    let contact = b
+        .iter()
+        .filter(|p| from_centre(p) <= inner)
+        .map(|p| (covered(*p), from_centre(p), *p))
+        .min_by(|x, y| x.0.cmp(&y.0).then(x.1.total_cmp(&y.1)))
+        .map_or(c, |(_, _, p)| p);
     Ok(Push {
-        contact: c,
+        contact,
         direction,
         length_px: step.abs(),
         lever_px: 0.0,
@@ -446,13 +473,54 @@ mod tests {
             let a = link(p, aa, -30.0, 100.0); // extends past the pivot, longer side at +axis
             let b = link(p, ab, -30.0, 100.0);
             let want = {
-                let d = (ab - aa) as f64;
+                let d = ab - aa;
                 let d = (d + PI).rem_euclid(2.0 * PI) - PI;
                 d.abs()
             };
             let got = link_angle(&a, &b, p).unwrap();
             assert!((got - want).abs() < 0.02, "{aa} {ab}: {got} vs {want}");
         }
+    }
+
+    #[test]
+    fn a_slide_is_pushed_at_its_middle_along_the_axis() {
+        // A bar along +x from x = 100 to 190 (two rows of features), sliding along +x.
+        let b: Vec<[f64; 2]> = (0..10)
+            .flat_map(|i| {
+                [
+                    [100.0 + 10.0 * i as f64, 95.0],
+                    [100.0 + 10.0 * i as f64, 105.0],
+                ]
+            })
+            .collect();
+        let params = PlanParams::default();
+        let push = plan_prismatic(&b, &[], [2.0, 0.0], 5.0, 25.0, &params).unwrap();
+        assert_eq!(push.direction, [1.0, 0.0]);
+        assert!((push.length_px - 20.0).abs() < 1e-12 && (push.displacement - 20.0).abs() < 1e-12);
+        // On a feature of the bar's inner half (the centroid is (145, 100)).
+        assert!(b.contains(&push.contact));
+        assert!((push.contact[0] - 145.0).abs() <= 25.0);
+        // Not where the arm, behind the contact, would cover the other body: a wide bar (rows
+        // 40 px apart, wider than the arm), and the other body's features behind its upper row.
+        let wide: Vec<[f64; 2]> = (0..10)
+            .flat_map(|i| {
+                [
+                    [100.0 + 10.0 * i as f64, 80.0],
+                    [100.0 + 10.0 * i as f64, 120.0],
+                ]
+            })
+            .collect();
+        let other: Vec<[f64; 2]> = (0..5).map(|i| [20.0 + 10.0 * i as f64, 75.0]).collect();
+        let clear = plan_prismatic(&wide, &other, [1.0, 0.0], 5.0, 25.0, &params).unwrap();
+        assert_eq!(clear.contact[1], 120.0, "{:?}", clear.contact);
+        let free = plan_prismatic(&wide, &[], [1.0, 0.0], 5.0, 25.0, &params).unwrap();
+        assert!(wide.contains(&free.contact));
+        // The other way, and a step no longer than the limit.
+        let back = plan_prismatic(&b, &[], [1.0, 0.0], 50.0, -50.0, &params).unwrap();
+        assert_eq!(back.direction, [-1.0, 0.0]);
+        assert!((back.step + params.max_step_px).abs() < 1e-12);
+        assert!(plan_prismatic(&b, &[], [0.0, 0.0], 0.0, 1.0, &params).is_err());
+        assert!(plan_prismatic(&b, &[], [1.0, 0.0], f64::NAN, 1.0, &params).is_err());
     }
 
     #[test]
