@@ -184,7 +184,12 @@ pub fn trial(
                     target,
                     &TaskParams::default(),
                 ) {
-                    Ok(t) => t,
+                    // The frames are for pictures; a trial keeps only the figures (150 tasks'
+                    // frames would take gigabytes).
+                    Ok(t) => TaskOutcome {
+                        frames: Vec::new(),
+                        ..t
+                    },
                     Err(e) => TaskOutcome::failed(target, e.to_string()),
                 },
             )
@@ -634,6 +639,7 @@ mod tests {
                         kind: "revolute".into(),
                         confidence,
                         correct,
+                        evidence: Default::default(),
                     })
                     .collect(),
             }),

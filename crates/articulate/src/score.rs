@@ -93,6 +93,26 @@ pub struct JointVerdict {
     /// It is a true joint of that type between the two true links its bodies are (the first
     /// model joint matched to a true joint; a second one to the same joint is wrong).
     pub correct: bool,
+    /// What the model holds about it, for studying which joints are wrong.
+    pub evidence: JointEvidence,
+}
+
+/// The model's figures about one joint (from its JSON: the joint, its pair's relation, its
+/// bodies, the noise).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct JointEvidence {
+    /// Largest relative displacement of the pair between two frames, px.
+    pub relative_motion_px: f64,
+    /// The tracking noise σ the joint stage measured, px.
+    pub noise_px: f64,
+    /// RMS residual of the joint's fit, px.
+    pub residual_px: f64,
+    /// Observed range of the joint value (radians or px).
+    pub range: f64,
+    /// BIC margin of the decision to the runner-up.
+    pub bic_margin: f64,
+    /// Features of the smaller and the larger body.
+    pub body_features: [u32; 2],
 }
 
 fn f64s(v: &serde_json::Value) -> Option<[f64; 2]> {
@@ -170,6 +190,7 @@ pub fn score_model(
             kind: kind.to_string(),
             confidence: j["confidence"].as_f64().unwrap_or(f64::NAN),
             correct: false,
+            evidence: joint_evidence(model, j),
         };
         let Some((a, b)) = pair else {
             problems.push("a joint without two bodies".into());
@@ -235,6 +256,45 @@ pub fn score_model(
         body_labels: labels,
         body_features,
         joints: verdicts,
+    }
+}
+
+fn joint_evidence(model: &serde_json::Value, j: &serde_json::Value) -> JointEvidence {
+    let num = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    let bodies: Vec<u64> = j["bodies"]
+        .as_array()
+        .map(|b| b.iter().filter_map(|v| v.as_u64()).collect())
+        .unwrap_or_default();
+    let relation = model["relations"].as_array().and_then(|rs| {
+        rs.iter().find(|r| {
+            let rb: Vec<u64> = r["bodies"]
+                .as_array()
+                .map(|b| b.iter().filter_map(|v| v.as_u64()).collect())
+                .unwrap_or_default();
+            rb.len() == 2
+                && bodies.len() == 2
+                && (rb == bodies || (rb[0] == bodies[1] && rb[1] == bodies[0]))
+        })
+    });
+    let features = |b: u64| {
+        model["bodies"]
+            .as_array()
+            .and_then(|bs| bs.iter().find(|x| x["id"].as_u64() == Some(b)))
+            .and_then(|x| x["features"].as_u64())
+            .unwrap_or(0) as u32
+    };
+    let mut fs: Vec<u32> = bodies.iter().map(|&b| features(b)).collect();
+    fs.sort_unstable();
+    JointEvidence {
+        relative_motion_px: relation.map_or(f64::NAN, |r| num(&r["relative_motion_px"])),
+        noise_px: num(&model["noise_px"]),
+        residual_px: num(&j["residual_px"]),
+        range: num(&j["range"]),
+        bic_margin: relation.map_or(f64::NAN, |r| num(&r["bic_margin"])),
+        body_features: [
+            fs.first().copied().unwrap_or(0),
+            fs.last().copied().unwrap_or(0),
+        ],
     }
 }
 
