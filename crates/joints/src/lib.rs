@@ -34,8 +34,13 @@
 //!    free → [`Relation::Disconnected`] (this is how the background separates from objects).
 //! 4. **Confidence** is the posterior probability of the chosen model under equal priors, with BIC
 //!    as the approximate log marginal likelihood: `exp(−BIC_m/2) / Σ_j exp(−BIC_j/2)` over the five
-//!    models. It is 1 to machine precision when the evidence is overwhelming, and near 1/2 when two
-//!    models explain the data equally well. The BIC margin to the runner-up is reported as well.
+//!    models, times the probability that both bodies are real ([`body_reality`]). The posterior is
+//!    1 to machine precision when the evidence is overwhelming, and near 1/2 when two models
+//!    explain the data equally well (it is kept in [`PairEvidence::posterior`]); but it says
+//!    nothing of the bodies themselves, and the joints that are wrong are mostly between a body
+//!    barely above the clustering's noise size and its neighbour (a fragment of a link, or features
+//!    of two links), which the factor accounts for. The BIC margin to the runner-up is reported as
+//!    well.
 //! 5. **The paper's evidence** is reported beside the decision: for revolute joints the graph
 //!    vertices adjacent to more than half of both bodies (Fig. 3) and the least-squares fixed point
 //!    `p` of the relative motion (`T_rel(t)·p = p` over all frames); for prismatic joints the test
@@ -164,7 +169,8 @@ pub struct Joint {
     /// Prismatic: unit axis direction in the image (positive = direction of the largest observed
     /// displacement of the moving body); revolute: `None` (the axis is perpendicular to the image).
     pub axis: Option<[f64; 2]>,
-    /// Posterior probability of this joint type (see the crate docs), in [0, 1].
+    /// Confidence in the joint: the posterior probability of its type times the probability
+    /// that both bodies are real (see the crate docs), in [0, 1].
     pub confidence: f64,
     /// Observed range of the joint variable: radians (revolute) or pixels (prismatic).
     pub range: f64,
@@ -277,7 +283,8 @@ pub struct PairEvidence {
     pub bodies: [u32; 2],
     /// The decision.
     pub relation: Relation,
-    /// Posterior probability of the decision, in [0, 1].
+    /// Confidence in the decision: its posterior probability (in `posterior`) times the
+    /// probability that both bodies are real ([`body_reality`]), in [0, 1].
     pub confidence: f64,
     /// BIC of the runner-up minus BIC of the winner (≥ 0).
     pub bic_margin: f64,
@@ -581,6 +588,24 @@ fn check_bodies(set: &BodySet) -> Result<Vec<u32>, String> {
     Ok(ids)
 }
 
+/// Probability that a body of `features` features is one real part, when the clustering leaves
+/// clusters of fewer than `min_body_features` as noise: `1 - 2^-(k²)` with `k` the features above
+/// the noise size (`features - min_body_features + 1`): ½ for a body of the smallest size kept,
+/// 0.94 one feature larger, 1 - 2⁻⁹ two larger.
+///
+/// Calibrated on simulated trials (`articulate eval --seeds 30` and `--families all --seeds 30`,
+/// seeds 0-29, 724 reported joints): 4 of the 8 joints with a body of the smallest size kept (4
+/// features) were wrong, none of the 24 with a smallest body of 5-7 features, and 1 of the 692
+/// with larger bodies; checked on seeds 30-59 (`docs/results.md`, "Reliability of the joints'
+/// confidence").
+pub fn body_reality(features: usize, min_body_features: u32) -> f64 {
+    let k = features as f64 - min_body_features.max(2) as f64 + 1.0;
+    if k <= 0.0 {
+        return 0.0;
+    }
+    1.0 - (-(k * k) * std::f64::consts::LN_2).exp()
+}
+
 /// Find the relation between every pair of bodies, and the joints.
 pub fn find_joints(bodies: BodySet, params: &JointParams) -> Result<JointSet, JointsError> {
     params.check()?;
@@ -672,7 +697,11 @@ pub fn find_joints(bodies: BodySet, params: &JointParams) -> Result<JointSet, Jo
                             .max((params.min_noise_px as f64).powi(2)),
                         None => sigma2,
                     };
-                    pair::analyze(ids, a, b, support, pair_sigma2, params)
+                    let (mut ev, draft) = pair::analyze(ids, a, b, support, pair_sigma2, params);
+                    let noise_size = bodies.params.min_body_features;
+                    ev.confidence *= body_reality(bi.vertices.len(), noise_size)
+                        * body_reality(bj.vertices.len(), noise_size);
+                    (ev, draft)
                 }
                 _ => {
                     let note = if no_motion {

@@ -486,6 +486,34 @@ fn bad_inputs_are_errors() {
 }
 
 #[test]
+fn a_joint_on_a_body_of_the_smallest_size_kept_is_reported_with_half_the_confidence() {
+    // The same clear hinge, once on a link of 4 features (the clustering's smallest body: as
+    // often a fragment of a link as a link) and once on 40.
+    let pivot = [300.0, 200.0];
+    let a = still(grid(pivot[0] - 90.0, pivot[1] - 12.0, 10, 4, 8.0), 30, true);
+    let small = rotating(
+        grid(pivot[0] + 40.0, pivot[1] - 4.0, 2, 2, 8.0),
+        pivot,
+        0.5,
+        30,
+        true,
+    );
+    let j = run(&[a, small], 0.3, 3);
+    assert_eq!(j.pairs[0].relation, Relation::Revolute);
+    let p = &j.pairs[0];
+    assert!(p.posterior.revolute > 0.999, "{:?}", p.posterior);
+    assert!((j.joints[0].confidence - 0.5 * p.posterior.revolute).abs() < 1e-9);
+    assert!((p.confidence - j.joints[0].confidence).abs() < 1e-12);
+    let big = scissors(pivot, 0.5, 30, 0.3, 3);
+    assert!(big.joints[0].confidence > 0.999);
+    // The factor itself: 1/2, 15/16, 1 - 2^-9 for bodies 0, 1, 2 features above the smallest kept.
+    assert_eq!(articulate_joints::body_reality(4, 4), 0.5);
+    assert!((articulate_joints::body_reality(5, 4) - 0.9375).abs() < 1e-12);
+    assert!((articulate_joints::body_reality(6, 4) - (1.0 - 1.0 / 512.0)).abs() < 1e-12);
+    assert_eq!(articulate_joints::body_reality(3, 4), 0.0);
+}
+
+#[test]
 fn tiny_body_is_unobserved() {
     let a = still(grid(100.0, 100.0, 8, 5, 8.0), 10, true);
     let b = rotating(vec![[200.0, 100.0]], [150.0, 100.0], 0.3, 10, true);

@@ -145,7 +145,8 @@ pub struct ModelJoint {
     /// Unit axis in the image for prismatic joints (child moves toward +axis as the variable
     /// grows); `null` for revolute joints (axis +z, into the table).
     pub axis: Option<[f64; 2]>,
-    /// Posterior probability of the joint type, in [0, 1].
+    /// Confidence in the joint, in [0, 1]: the posterior probability of its type times the
+    /// probability that both bodies are real (`articulate_joints::body_reality`).
     pub confidence: f64,
     /// The object it belongs to.
     #[serde(default)]
@@ -265,7 +266,7 @@ pub struct ModelRelation {
     pub bodies: [u32; 2],
     /// `"rigid"`, `"revolute"`, `"prismatic"`, `"disconnected"` or `"unobserved"`.
     pub relation: Relation,
-    /// Posterior probability of the decision.
+    /// Confidence in the decision (posterior probability times the bodies' reality).
     pub confidence: f64,
     /// Largest relative displacement between two frames (px).
     pub relative_motion_px: f64,
