@@ -1090,9 +1090,8 @@ fn run(args: Args) -> Result<(), CliError> {
     }
 }
 
-/// `articulate eval --task`: a task succeeds when the true final angle is within this of the
-/// target, degrees.
-/// The task's accuracy target (issue 6): within 2° of the target angle, 2 px of the target slide.
+/// `articulate eval --task`: a task succeeds when the true end is within this of the target:
+/// degrees of an angle, pixels of a slide (issue 6: 2° and 2 px).
 const TASK_TOLERANCE: f64 = 2.0;
 
 fn main() -> ExitCode {

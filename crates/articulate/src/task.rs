@@ -43,10 +43,11 @@ pub struct TaskParams {
     /// Contacts tried for one push: when the fingertip would miss the link, the next-nearest
     /// feature of the pushed body is tried.
     pub contact_attempts: u32,
-    /// A push of at least 4 tolerances stalled when the joint turned (or slid), in the commanded
+    /// A push with a clear command (at least 4 tolerances for an angle, 2 for a slide, which is
+    /// measured to a tenth of a pixel) stalled when the joint turned (or slid), in the commanded
     /// direction, by less than this fraction of the command (the push moved the object, or
-    /// nothing, without moving the joint); the loop then pushes the other link (and gives up
-    /// when both stall in turn).
+    /// nothing, without moving the joint); the loop then pushes the other link (and gives up when
+    /// both stall in turn; a slide first tries another contact on the same link).
     pub stall_fraction: f64,
     /// Planner parameters.
     pub plan: PlanParams,
@@ -138,6 +139,9 @@ pub struct TaskOutcome {
     /// Whether the loop ended pushing the model's root-side link (a push of the other one moved
     /// the object without moving the joint).
     pub switched_link: bool,
+    /// Features the manipulator covered during a push and that were found again once it had
+    /// left (the slide's loop; 0 for the angle's).
+    pub rescued_features: u32,
     /// All frames of the task (for pictures).
     #[serde(skip)]
     pub frames: Vec<RgbImage>,
@@ -162,6 +166,7 @@ impl TaskOutcome {
             open_loop_pushes: 0,
             area_pixels: [0, 0],
             switched_link: false,
+            rescued_features: 0,
             reached: false,
             reason: Some(reason),
             frames: Vec::new(),
@@ -533,26 +538,27 @@ fn place_contact(
 /// Before-and-after positions of the features of one body still tracked after a push.
 type Tracked = (Vec<[f64; 2]>, Vec<[f64; 2]>);
 
-/// Track the features of two bodies from `last_frame` through `new_frames`. Points out of view are
-/// not tracked (the tracker refuses them; they follow their body). With `rescue`, a feature lost
-/// on the way (under the manipulator) is tracked once more in one step from `last_frame` to the
-/// last of `new_frames`, which must show the scene clear again: the manipulator has left, and the
-/// pyramid reaches the motion of a push.
+/// Track the features of two bodies from `last_frame` through `frames`. Points out of view are not
+/// tracked (the tracker refuses them; they follow their body). With `rescue`, a feature lost on
+/// the way (under the manipulator) is tracked once more in one step from `last_frame` to the last
+/// of `frames`, which must show the scene clear again (the manipulator has left; the pyramid
+/// reaches the motion of a push). Gives the two bodies' tracked pairs and how many features the
+/// rescue found again.
 fn track_bodies(
     last_frame: &RgbImage,
-    new_frames: &[RgbImage],
+    frames: &[&RgbImage],
     a: &[[f64; 2]],
     b: &[[f64; 2]],
     rescue: bool,
-) -> Result<(Tracked, Tracked), CliError> {
+) -> Result<(Tracked, Tracked, u32), CliError> {
     let track_params = TrackerParams {
         redetect: false,
         ..TrackerParams::default()
     };
+    let all: Vec<[f64; 2]> = a.iter().chain(b).copied().collect();
     let track = |seeds: &[usize],
                  frames: &[&RgbImage]|
      -> Result<Vec<(usize, [f32; 2])>, CliError> {
-        let all: Vec<[f64; 2]> = a.iter().chain(b).copied().collect();
         let (seeded, starts): (Vec<usize>, Vec<[f32; 2]>) = seeds
             .iter()
             .filter(|&&i| in_view(all[i], last_frame))
@@ -571,17 +577,19 @@ fn track_bodies(
             .map(|(id, p)| (seeded[id as usize], p))
             .collect())
     };
-    let everyone: Vec<usize> = (0..a.len() + b.len()).collect();
-    let frames: Vec<&RgbImage> = new_frames.iter().collect();
+    let everyone: Vec<usize> = (0..all.len()).collect();
     let mut alive: std::collections::BTreeMap<usize, [f32; 2]> =
-        track(&everyone, &frames)?.into_iter().collect();
-    if let (true, Some(clear)) = (rescue, new_frames.last()) {
+        track(&everyone, frames)?.into_iter().collect();
+    let mut rescued = 0;
+    if let (true, Some(clear)) = (rescue, frames.last()) {
         let lost: Vec<usize> = everyone
             .iter()
             .copied()
             .filter(|i| !alive.contains_key(i))
             .collect();
-        alive.extend(track(&lost, &[clear])?);
+        let found = track(&lost, &[clear])?;
+        rescued = found.len() as u32;
+        alive.extend(found);
     }
     let pairs = |pts: &[[f64; 2]], offset: usize| -> Tracked {
         pts.iter()
@@ -593,7 +601,7 @@ fn track_bodies(
             })
             .unzip()
     };
-    Ok((pairs(a, 0), pairs(b, a.len())))
+    Ok((pairs(a, 0), pairs(b, a.len()), rescued))
 }
 
 /// The held body's motion over a push from its surviving features: a rigid fit (a translation
@@ -714,7 +722,8 @@ pub fn reach_angle(
         pushes.push(push);
         // Track the two bodies' features through the push.
         let (a_now, b_now, pivot) = (&state.root_points, &state.pushed_points, state.pivot);
-        let (held, (sb, db)) = track_bodies(&last_frame, &new_frames, a_now, b_now, false)?;
+        let push_frames: Vec<&RgbImage> = new_frames.iter().collect();
+        let (held, (sb, db), _) = track_bodies(&last_frame, &push_frames, a_now, b_now, false)?;
         let ta = held_motion(&held);
         // The pushed body moves relative to the held one about the pivot only (the learned joint),
         // so each surviving feature measures the joint's rotation; the median resists outliers.
@@ -730,22 +739,23 @@ pub fn reach_angle(
                     - std::f64::consts::PI
             })
             .collect();
-        let (turn, stalled) = if turns.len() < params.min_features.min(b_now.len()) {
-            // The manipulator covered the whole pushed body: take the commanded rotation (open
-            // loop for this push); the next push re-measures from freshly seeded features.
-            open_loop_pushes += 1;
-            (commanded, false)
-        } else {
-            turns.sort_by(|x, y| x.total_cmp(y));
-            let turn = turns[turns.len() / 2];
-            // Only a clear command tells a stall from tracking noise near the target (4
-            // tolerances); a turn against the command is no progress either.
-            let clear = commanded.abs() >= 4.0 * params.tolerance_rad;
-            (
-                turn,
-                clear && turn * commanded.signum() < params.stall_fraction * commanded.abs(),
-            )
-        };
+        let (turn, stalled) =
+            if turns.is_empty() || turns.len() < params.min_features.min(b_now.len()) {
+                // The manipulator covered the whole pushed body: take the commanded rotation (open
+                // loop for this push); the next push re-measures from freshly seeded features.
+                open_loop_pushes += 1;
+                (commanded, false)
+            } else {
+                turns.sort_by(|x, y| x.total_cmp(y));
+                let turn = turns[turns.len() / 2];
+                // Only a clear command tells a stall from tracking noise near the target (4
+                // tolerances); a turn against the command is no progress either.
+                let clear = commanded.abs() >= 4.0 * params.tolerance_rad;
+                (
+                    turn,
+                    clear && turn * commanded.signum() < params.stall_fraction * commanded.abs(),
+                )
+            };
         let a_new: Vec<[f64; 2]> = a_now.iter().map(|&p| ta.apply(p)).collect();
         let b_new: Vec<[f64; 2]> = b_now
             .iter()
@@ -788,14 +798,18 @@ pub fn reach_angle(
             break;
         }
     }
-    if !reached && reason.is_none() {
-        reason = Some(format!(
-            "not within tolerance after {} pushes (joint limit?)",
-            params.max_rounds
-        ));
-    }
     let measured =
         link_angle(&shapes.root, &shapes.pushed, state.pivot).map_err(CliError::input)?;
+    if !reached && reason.is_none() {
+        // The last push may have arrived.
+        reached = (target_rad - measured).abs() <= params.tolerance_rad;
+        if !reached {
+            reason = Some(format!(
+                "not within tolerance after {} pushes (joint limit?)",
+                params.max_rounds
+            ));
+        }
+    }
     let truth = scene.truth();
     // The true joint: the one whose links lie under the two bodies' features now.
     let k = truth.frame_count - 1;
@@ -822,6 +836,7 @@ pub fn reach_angle(
         open_loop_pushes,
         area_pixels: shapes.area_pixels,
         switched_link: swapped,
+        rescued_features: 0,
         reached,
         reason: if reached { None } else { reason },
         frames: frames_all,
@@ -1006,6 +1021,7 @@ pub fn reach_slide(
     // since the joint last moved.
     let mut stalled_at: Vec<[f64; 2]> = Vec::new();
     let mut given_up = 0;
+    let mut rescued = 0u32;
     for _round in 0..params.max_rounds {
         let current = measure(&state)?;
         if (target - current).abs() <= params.tolerance_px {
@@ -1077,8 +1093,11 @@ pub fn reach_slide(
         // The manipulator leaves before the features are tracked to the end: those it covered
         // are found again in the clear frame.
         let back = scene.withdraw(params.withdraw_frames);
-        let through: Vec<RgbImage> = new_frames.iter().chain(&back).cloned().collect();
-        let (held_pairs, (sm, dm)) = track_bodies(&last_frame, &through, held, moved, true)?;
+        let through: Vec<&RgbImage> = new_frames.iter().chain(&back).collect();
+        // (Without a withdrawal the last frame still shows the manipulator: nothing to rescue.)
+        let (held_pairs, (sm, dm), found_again) =
+            track_bodies(&last_frame, &through, held, moved, !back.is_empty())?;
+        rescued += found_again;
         let th = held_motion(&held_pairs);
         let (s, c) = th.theta.sin_cos();
         let u_new = [c * u[0] - s * u[1], s * u[0] + c * u[1]];
@@ -1092,7 +1111,8 @@ pub fn reach_slide(
                 (q[0] - h[0]) * u_new[0] + (q[1] - h[1]) * u_new[1]
             })
             .collect();
-        let (slide, stalled) = if slides.len() < params.min_features.min(moved.len()) {
+        let open_loop = slides.is_empty() || slides.len() < params.min_features.min(moved.len());
+        let (slide, stalled) = if open_loop {
             open_loop_pushes += 1;
             (moved_command, false)
         } else {
@@ -1121,6 +1141,10 @@ pub fn reach_slide(
             state.parent_now = held_new;
             state.child_now = moved_new;
         }
+        // Contacts that stalled move with the bodies (a stall is often the whole object sliding).
+        for c in &mut stalled_at {
+            *c = th.apply(*c);
+        }
         frames_all.extend(new_frames);
         if let Some(f) = back.last().or(frames_all.last()) {
             last_frame = f.clone();
@@ -1140,7 +1164,8 @@ pub fn reach_slide(
                 stalled_at.clear();
                 swapped = !swapped;
             }
-        } else {
+        } else if !open_loop {
+            // (An open-loop push showed nothing about the joint: the counts stand.)
             stalled_at.clear();
             given_up = 0;
         }
@@ -1149,17 +1174,22 @@ pub fn reach_slide(
             break;
         }
     }
-    if !reached && reason.is_none() {
-        reason = Some(format!(
-            "not within tolerance after {} pushes (joint limit?)",
-            params.max_rounds
-        ));
-    }
     let measured = measure(&state)?;
+    if !reached && reason.is_none() {
+        // The last push may have arrived.
+        reached = (target - measured).abs() <= params.tolerance_px;
+        if !reached {
+            reason = Some(format!(
+                "not within tolerance after {} pushes (joint limit?)",
+                params.max_rounds
+            ));
+        }
+    }
     let truth = scene.truth();
     let k = truth.frame_count - 1;
     let true_value = true_joint(&truth, k, &state.parent_now, &state.child_now)
-        .map(|(_, links)| true_slide(&truth, links, k, state.axis_first));
+        .filter(|&(j, _)| truth.joints[j].kind == articulate_sim::JointKind::Prismatic)
+        .and_then(|(_, links)| true_slide(&truth, links, k, state.axis_first));
     let t = Target::Slide(Some(target));
     Ok(TaskOutcome {
         joint_kind: t.joint_kind(),
@@ -1173,6 +1203,7 @@ pub fn reach_slide(
         open_loop_pushes,
         area_pixels: [0, 0],
         switched_link: swapped,
+        rescued_features: rescued,
         reached,
         reason: if reached { None } else { reason },
         frames: frames_all,
@@ -1182,18 +1213,23 @@ pub fn reach_slide(
 /// The true slide of link `links[1]` relative to `links[0]` along `axis_first` (first-frame
 /// image coordinates) from the first frame to `frame`: the child's origin seen from the parent,
 /// the same definition the robot measures on the features' centroid (on a slide every point of
-/// the child moves alike).
+/// the child moves alike). `None` for links or frames the truth does not have.
 pub fn true_slide(
     truth: &GroundTruth,
     links: [usize; 2],
     frame: usize,
     axis_first: [f64; 2],
-) -> f64 {
-    let (pa, pb) = (&truth.links[links[0]].poses, &truth.links[links[1]].poses);
-    let seen = |f: usize| pa[f].inverse().apply(pb[f].apply([0.0, 0.0]));
-    let (x0, xk) = (seen(0), seen(frame));
+) -> Option<f64> {
+    let (pa, pb) = (
+        &truth.links.get(links[0])?.poses,
+        &truth.links.get(links[1])?.poses,
+    );
+    let seen = |f: usize| -> Option<[f64; 2]> {
+        Some(pa.get(f)?.inverse().apply(pb.get(f)?.apply([0.0, 0.0])))
+    };
+    let (x0, xk) = (seen(0)?, seen(frame)?);
     let d = pa[0].rotate([xk[0] - x0[0], xk[1] - x0[1]]);
-    d[0] * axis_first[0] + d[1] * axis_first[1]
+    Some(d[0] * axis_first[0] + d[1] * axis_first[1])
 }
 
 /// Whether `p` lies in `img` (pixel centres from 0 to size - 1), as the tracker accepts seeds.

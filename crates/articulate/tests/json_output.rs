@@ -220,7 +220,8 @@ fn plan_json_for_a_slide_of_the_toy() {
         push["direction"],
         j["axis"]
     );
-    assert!((f(&push["length_px"]) - (10.0 - current).abs().min(40.0)).abs() < 1e-9);
+    let longest = articulate_plan::PlanParams::default().max_step_px;
+    assert!((f(&push["length_px"]) - (10.0 - current).abs().min(longest)).abs() < 1e-9);
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -124,6 +124,7 @@ fn the_toy_slides_to_the_middle_of_its_range_even_when_the_model_has_it_the_wron
 #[test]
 fn features_the_arm_covered_during_a_slide_are_found_again() {
     let t = task_to("toy", 20, Target::Slide(None), &TaskParams::default());
+    assert!(t.rescued_features > 0);
     assert!(t.reached, "{:?}", t.reason);
     assert!(
         error_from_truth_px(&t) <= 2.0,

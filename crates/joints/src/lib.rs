@@ -589,8 +589,9 @@ fn check_bodies(set: &BodySet) -> Result<Vec<u32>, String> {
 }
 
 /// Probability that a body of `features` features is one real part, when the clustering leaves
-/// clusters of fewer than `min_body_features` as noise: `1 - 2^-(k²)` with `k` the features above
-/// the noise size (`features - min_body_features + 1`): ½ for a body of the smallest size kept,
+/// clusters of fewer than `min_body_features` (at least 2) as noise: `1 - 2^-(k²)` with `k` the
+/// features above the noise size (`features - min_body_features + 1`): ½ for a body of the
+/// smallest size kept,
 /// 0.94 one feature larger, 1 - 2⁻⁹ two larger.
 ///
 /// Calibrated on simulated trials (`articulate eval --seeds 30` and `--families all --seeds 30`,
@@ -599,11 +600,12 @@ fn check_bodies(set: &BodySet) -> Result<Vec<u32>, String> {
 /// with larger bodies; checked on seeds 30-59 (`docs/results.md`, "Reliability of the joints'
 /// confidence").
 pub fn body_reality(features: usize, min_body_features: u32) -> f64 {
+    // (The clustering treats a smallest size below 2 as 2.)
     let k = features as f64 - min_body_features.max(2) as f64 + 1.0;
     if k <= 0.0 {
         return 0.0;
     }
-    1.0 - (-(k * k) * std::f64::consts::LN_2).exp()
+    1.0 - (-(k * k)).exp2()
 }
 
 /// Find the relation between every pair of bodies, and the joints.
