@@ -51,9 +51,9 @@ enum Command {
         #[arg(long, default_value_t = 90.0)]
         angle: f64,
         /// Target slide of a prismatic joint, pixels: its child's displacement along the axis since
-        /// the recording's first frame (the model's joint value). An object whose model has a
-        /// prismatic joint (the toy) is given the slide task, by default to the middle of the
-        /// range the exploration showed.
+        /// the recording's first frame (the model's joint value); an error if the model has no
+        /// prismatic joint. Without it, an object whose model has a prismatic joint (the toy) is
+        /// given the slide task to the middle of the range the exploration showed.
         #[arg(long, value_name = "PX")]
         slide: Option<f64>,
         /// Print one JSON object on stdout (what was simulated, learned and done; timings; output
@@ -574,7 +574,11 @@ fn demo(
         &recording.frames[0],
         &out.joints,
         &out.model,
-        task_target.target_for(&out.model),
+        // An explicit slide is for a prismatic joint even if the model has none (then it says so).
+        match task_target.slide_px {
+            Some(d) => task::Target::Slide(Some(d)),
+            None => task_target.target_for(&out.model),
+        },
         &task::TaskParams::default(),
     )?;
     let mut written = vec![
