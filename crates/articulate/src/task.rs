@@ -535,6 +535,30 @@ fn place_contact(
     None
 }
 
+/// Push at the first contact of [`place_contact`] that lands on a link, over `frames` frames:
+/// the push executed and its frames, or `None` when no contact lands.
+fn push_on_a_link(
+    scene: &mut Scene,
+    first: Push,
+    candidates: Vec<[f64; 2]>,
+    attempts: u32,
+    onto: impl Fn([f64; 2]) -> [f64; 2],
+    replan: impl FnMut(&[[f64; 2]]) -> Option<Push>,
+    frames: usize,
+) -> Result<Option<(Push, Vec<RgbImage>)>, CliError> {
+    let truth = scene.truth();
+    let Some((link, push)) = place_contact(&truth, first, candidates, attempts, onto, replan)
+    else {
+        return Ok(None);
+    };
+    let new_frames = scene
+        .push(link, push.contact, push.direction, push.length_px, frames)
+        .map_err(CliError::input)?;
+    Ok(Some((push, new_frames)))
+}
+
+const NO_CONTACT: &str = "the planned contact point is not on a link";
+
 /// Before-and-after positions of the features of one body still tracked after a push.
 type Tracked = (Vec<[f64; 2]>, Vec<[f64; 2]>);
 
@@ -689,7 +713,6 @@ pub fn reach_angle(
         // The manipulator touches whichever link is under the contact point. A feature is a
         // corner, often on the link's outline (a finger ring's inner rim): the fingertip goes to
         // the middle of the visible area around it.
-        let truth = scene.truth();
         let onto = |c: [f64; 2]| {
             if shapes.area_pixels[1] > 0 {
                 onto_area(c, &shapes.pushed, AREA_CELL_PX * 2.0)
@@ -697,27 +720,19 @@ pub fn reach_angle(
                 c
             }
         };
-        let placed = place_contact(
-            &truth,
+        let Some((push, new_frames)) = push_on_a_link(
+            scene,
             push,
             state.pushed_points.clone(),
             params.contact_attempts,
             onto,
             |c| plan(c).ok(),
-        );
-        let Some((link, push)) = placed else {
-            reason = Some("the planned contact point is not on a link".into());
+            params.frames_per_push,
+        )?
+        else {
+            reason = Some(NO_CONTACT.into());
             break;
         };
-        let new_frames = scene
-            .push(
-                link,
-                push.contact,
-                push.direction,
-                push.length_px,
-                params.frames_per_push,
-            )
-            .map_err(CliError::input)?;
         let commanded = push.rotation;
         pushes.push(push);
         // Track the two bodies' features through the push.
@@ -913,46 +928,33 @@ fn mean(p: &[[f64; 2]]) -> [f64; 2] {
 /// The most confident prismatic joint of the model and its bodies' state at the end of the
 /// learned scene.
 pub fn slide_state(joints: &JointSet, model: &Model) -> Result<SlideState, CliError> {
-    let v = serde_json::to_value(model).map_err(CliError::input)?;
-    let joint = v["joints"]
-        .as_array()
-        .and_then(|js| {
-            js.iter()
-                .filter(|j| j["kind"] == "prismatic")
-                .max_by(|a, b| {
-                    let c = |j: &serde_json::Value| j["confidence"].as_f64().unwrap_or(0.0);
-                    c(a).total_cmp(&c(b))
-                })
-        })
-        .cloned()
+    let joint = model
+        .joints
+        .iter()
+        .filter(|j| j.kind == articulate_joints::JointKind::Prismatic)
+        .max_by(|a, b| a.confidence.total_cmp(&b.confidence))
         .ok_or_else(|| CliError::Input("the model has no prismatic joint to act on".into()))?;
-    let num = |k: &str| joint[k].as_f64();
-    let body = |k: &str| joint[k].as_u64().map(|b| b as u32);
-    let (Some(id), Some(parent), Some(child)) = (body("id"), body("parent"), body("child")) else {
-        return Err(CliError::Input(
-            "the prismatic joint lacks its bodies".into(),
-        ));
-    };
-    let axis = [
-        joint["axis"][0].as_f64().unwrap_or(f64::NAN),
-        joint["axis"][1].as_f64().unwrap_or(f64::NAN),
-    ];
+    let axis = joint.axis.unwrap_or([f64::NAN; 2]);
     let n = axis[0].hypot(axis[1]);
     if n.is_nan() || n <= 1e-9 {
         return Err(CliError::Input("the prismatic joint has no axis".into()));
     }
-    let last = joints.bodies.graph.frames as usize - 1;
+    let nb = joints.bodies.bodies.len();
+    if joint.parent as usize >= nb || joint.child as usize >= nb {
+        return Err(CliError::Input(format!(
+            "the model's joint {} names bodies {} and {}; the joints hold {nb}",
+            joint.id, joint.parent, joint.child
+        )));
+    }
+    let last = (joints.bodies.graph.frames as usize).saturating_sub(1);
     Ok(SlideState {
-        joint: id,
-        parent_first: body_points(joints, parent, 0),
-        child_first: body_points(joints, child, 0),
-        parent_now: body_points(joints, parent, last),
-        child_now: body_points(joints, child, last),
+        joint: joint.id,
+        parent_first: body_points(joints, joint.parent, 0),
+        child_first: body_points(joints, joint.child, 0),
+        parent_now: body_points(joints, joint.parent, last),
+        child_now: body_points(joints, joint.child, last),
         axis_first: [axis[0] / n, axis[1] / n],
-        range: [
-            num("lower").unwrap_or(f64::NAN),
-            num("upper").unwrap_or(f64::NAN),
-        ],
+        range: [joint.lower, joint.upper],
     })
 }
 
@@ -1060,28 +1062,19 @@ pub fn reach_slide(
                 break;
             }
         };
-        let truth = scene.truth();
-        let placed = place_contact(
-            &truth,
+        let Some((push, new_frames)) = push_on_a_link(
+            scene,
             push,
             pushed.clone(),
             params.contact_attempts,
             |c| c,
             |c| plan(c).ok(),
-        );
-        let Some((link, push)) = placed else {
-            reason = Some("the planned contact point is not on a link".into());
+            params.frames_per_push,
+        )?
+        else {
+            reason = Some(NO_CONTACT.into());
             break;
         };
-        let new_frames = scene
-            .push(
-                link,
-                push.contact,
-                push.direction,
-                push.length_px,
-                params.frames_per_push,
-            )
-            .map_err(CliError::input)?;
         // The pushed body's motion this push commands, along u.
         let moved_command = sign * push.step;
         pushes.push(push);
