@@ -290,6 +290,10 @@ pub struct JointState {
     pub root_points_first: Vec<[f64; 2]>,
     /// The pushed body features in the first frame.
     pub pushed_points_first: Vec<[f64; 2]>,
+    /// Features now of the object's other bodies (not the background) on the root's side of the
+    /// joint, which move with the root in a push, and on the pushed body's side (links beyond it
+    /// in a chain), which move with it. A link's area is not taken where one of theirs is nearer.
+    pub others: [Vec<[f64; 2]>; 2],
 }
 
 /// The links' areas found so far, in the first frame's coordinates: for each cell of
@@ -403,8 +407,20 @@ pub fn link_shapes(
         params.reach_factor * reach,
         params,
     );
-    let pushed_area = areas.pop().unwrap_or_default();
-    let root_area = areas.pop().unwrap_or_default();
+    let mut pushed_area = areas.pop().unwrap_or_default();
+    let mut root_area = areas.pop().unwrap_or_default();
+    // Not where another link of the object is nearer: in a chain the links beyond the pushed one
+    // move with it, and their pixels match its motion too.
+    let others: Vec<[f64; 2]> = state.others.iter().flatten().copied().collect();
+    if !others.is_empty() {
+        let nearest = |pts: &[[f64; 2]], q: [f64; 2]| {
+            pts.iter()
+                .map(|p| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
+                .fold(f64::INFINITY, f64::min)
+        };
+        root_area.retain(|q| nearest(&state.root_points, *q) <= nearest(&others, *q));
+        pushed_area.retain(|q| nearest(&state.pushed_points, *q) <= nearest(&others, *q));
+    }
     memory.rounds += 1;
     AreaMemory::add(&mut memory.root, &root_area, &ma);
     AreaMemory::add(&mut memory.pushed, &pushed_area, &mb);
@@ -431,6 +447,7 @@ pub fn link_shapes(
 pub fn joint_state(joints: &JointSet, model: &Model) -> Result<JointState, CliError> {
     let (_, root, pushed) = choose_joint(model)
         .ok_or_else(|| CliError::Input("the model has no revolute joint to act on".into()))?;
+    let model_typed = model;
     let model = serde_json::to_value(model).map_err(CliError::input)?;
     let joint = model["joints"]
         .as_array()
@@ -453,13 +470,51 @@ pub fn joint_state(joints: &JointSet, model: &Model) -> Result<JointState, CliEr
     // The pivot moves with the root body: map it from frame 0 to now.
     let a_first = body_points(joints, root, 0);
     let fit = rigid_fit(&a_first, &a_now).map_err(CliError::input)?;
+    let [root_side, pushed_side] = sides_of(model_typed, root, pushed);
+    let points_of = |bodies: &[u32]| -> Vec<[f64; 2]> {
+        bodies
+            .iter()
+            .filter(|&&b| (b as usize) < joints.bodies.bodies.len())
+            .flat_map(|&b| body_points(joints, b, last))
+            .collect()
+    };
     Ok(JointState {
         pivot: fit.apply(pivot0),
         root_points: a_now,
         pushed_points: b_now,
         root_points_first: a_first,
         pushed_points_first: body_points(joints, pushed, 0),
+        others: [points_of(&root_side), points_of(&pushed_side)],
     })
+}
+
+/// The object's other bodies (not the background) on each side of the joint between `root` and
+/// `pushed`: those reached from the root and from the pushed body without crossing it.
+fn sides_of(model: &Model, root: u32, pushed: u32) -> [Vec<u32>; 2] {
+    let background = |b: u32| model.bodies.iter().any(|x| x.id == b && x.background);
+    let reach = |from: u32, not: u32| -> Vec<u32> {
+        let mut seen = vec![from, not];
+        let mut stack = vec![from];
+        while let Some(b) = stack.pop() {
+            for j in &model.joints {
+                let [p, c] = j.bodies;
+                let next = if p == b {
+                    c
+                } else if c == b {
+                    p
+                } else {
+                    continue;
+                };
+                if !seen.contains(&next) && !background(next) {
+                    seen.push(next);
+                    stack.push(next);
+                }
+            }
+        }
+        seen.retain(|&b| b != from && b != not);
+        seen
+    };
+    [reach(root, pushed), reach(pushed, root)]
 }
 
 /// Plan the first push toward `target_rad` from a learned scene (no execution).
@@ -779,6 +834,14 @@ pub fn reach_angle(
         state.root_points = a_new;
         state.pushed_points = b_new;
         state.pivot = new_pivot;
+        // The other links move with their side of the joint.
+        let [root_side, pushed_side] = &mut state.others;
+        for p in root_side.iter_mut() {
+            *p = ta.apply(*p);
+        }
+        for p in pushed_side.iter_mut() {
+            *p = rotate_about(ta.apply(*p), new_pivot, turn);
+        }
         frames_all.extend(new_frames);
         // Every body point (also those the manipulator covered) is predicted by its body's rigid
         // motion and tracked afresh from the next clear frame.
@@ -796,6 +859,7 @@ pub fn reach_angle(
             }
             std::mem::swap(&mut state.root_points, &mut state.pushed_points);
             std::mem::swap(&mut state.root_points_first, &mut state.pushed_points_first);
+            state.others.swap(0, 1);
             std::mem::swap(&mut memory.root, &mut memory.pushed);
             swapped = !swapped;
         }

@@ -13,7 +13,9 @@
 //! whole toy, and a second contact lands on the arm hinged on the slider: the loop must try
 //! another contact, then the other body); seed 20, where the arm covers every feature of the held
 //! body during the push (they are found again once it has left); the caliper (a prismatic-only
-//! scene) to an explicit target.
+//! scene) to an explicit target. A chain: the folding rule's seed 0, where the pushed segment
+//! carries the next one along, and the pushed link's area took it in (13° off before the areas
+//! were kept to the pixels nearer the link than the chain's other links).
 
 use articulate::eval::{learn_frames, scene_spec};
 use articulate::pipeline::PipelineParams;
@@ -146,4 +148,11 @@ fn a_caliper_slides_to_a_given_displacement() {
     assert!(t.reached, "{:?}", t.reason);
     assert_eq!(t.target, target);
     assert!(error_from_truth_px(&t) <= 2.0, "true {:?}", t.true_value);
+}
+
+#[test]
+fn in_a_chain_a_links_area_does_not_take_in_the_links_beyond_it() {
+    let t = task("folding-rule", 0, &TaskParams::default());
+    assert!(t.reached, "{:?}", t.reason);
+    assert!(error_from_truth_deg(&t) <= 2.0, "true {:?}", t.true_value);
 }
