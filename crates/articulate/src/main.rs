@@ -186,7 +186,7 @@ enum Command {
     #[command(
         after_help = "Examples:\n  articulate plan --joints stages/joints.bin --angle 90\n  articulate plan --joints stages/joints.bin --angle 90 --json\n  articulate plan --joints stages/joints.bin --slide 20"
     )]
-    #[command(group(clap::ArgGroup::new("target").required(true).args(["angle", "slide"])))]
+    #[command(group(clap::ArgGroup::new("target").required(true).args(["angle", "slide", "targets"])))]
     Plan {
         /// Joints file (from articulate-joints or `articulate run --keep`).
         #[arg(long)]
@@ -199,6 +199,12 @@ enum Command {
         /// `upper` in the model are the range observed).
         #[arg(long, value_name = "PX")]
         slide: Option<f64>,
+        /// A target for one joint of a chain or a branching object: the model's joint id and its
+        /// target (degrees between the links of a revolute joint, pixels of a prismatic joint's
+        /// slide); repeat for several. The pushes are listed in the order to execute them, the
+        /// joint nearest the object's root first.
+        #[arg(long = "target", value_name = "JOINT=VALUE", value_parser = parse_joint_target, conflicts_with_all = ["angle", "slide"])]
+        targets: Vec<(u32, f64)>,
         /// Print the plan as one JSON object on stdout (joint, angles, push) instead of text.
         #[arg(long)]
         json: bool,
@@ -944,6 +950,7 @@ fn run(args: Args) -> Result<(), CliError> {
             joints,
             angle,
             slide,
+            targets,
             json,
         } => {
             let js: articulate_joints::JointSet =
@@ -955,6 +962,24 @@ fn run(args: Args) -> Result<(), CliError> {
                 CliError::Input(m) => CliError::Input(format!("{}: {m}", cli::input_name(&joints))),
                 other => other,
             };
+            if !targets.is_empty() {
+                let plans = task::plan_joints(&js, &model, &targets).map_err(name)?;
+                if json {
+                    return print_json(&json!({
+                        "joints": cli::input_name(&joints),
+                        "plans": plans,
+                    }));
+                }
+                for (k, p) in plans.iter().enumerate() {
+                    let u = if p.unit == "deg" { "°" } else { " px" };
+                    println!(
+                        "{}. joint {} ({}; body {} about body {}, depth {}): {:.1}{u} now, target {:.1}{u}, {:.1}{u} to go; push at ({:.1}, {:.1}) px towards ({:.3}, {:.3}) for {:.1} px",
+                        k + 1, p.joint, p.kind, p.child, p.parent, p.depth, p.current, p.target, p.remaining,
+                        p.push.contact[0], p.push.contact[1], p.push.direction[0], p.push.direction[1], p.push.length_px
+                    );
+                }
+                return Ok(());
+            }
             let Some(angle) = angle else {
                 let (state, plan) =
                     task::plan_slide_from_learned(&js, &model, slide).map_err(name)?;
@@ -1092,6 +1117,25 @@ fn run(args: Args) -> Result<(), CliError> {
                 .map_err(|e| CliError::io("<stdout>", e))
         }
     }
+}
+
+/// `ID=VALUE` of `articulate plan --target`.
+fn parse_joint_target(s: &str) -> Result<(u32, f64), String> {
+    let (id, value) = s
+        .split_once('=')
+        .ok_or_else(|| format!("{s:?}: expected JOINT=VALUE, e.g. 0=90"))?;
+    let id: u32 = id
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?}: the joint id must be a non-negative integer"))?;
+    let value: f64 = value
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?}: the target must be a number"))?;
+    if !value.is_finite() {
+        return Err(format!("{s:?}: the target must be finite"));
+    }
+    Ok((id, value))
 }
 
 /// `articulate eval --task`: a task succeeds when the true end is within this of the target:

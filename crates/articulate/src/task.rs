@@ -443,34 +443,32 @@ pub fn link_shapes(
     }
 }
 
-/// Measure the joint state at the end of the learned scene.
+/// Measure the joint state at the end of the learned scene: the model's most confident revolute
+/// joint ([`choose_joint`]).
 pub fn joint_state(joints: &JointSet, model: &Model) -> Result<JointState, CliError> {
-    let (_, root, pushed) = choose_joint(model)
+    let (id, _, _) = choose_joint(model)
         .ok_or_else(|| CliError::Input("the model has no revolute joint to act on".into()))?;
-    let model_typed = model;
-    let model = serde_json::to_value(model).map_err(CliError::input)?;
-    let joint = model["joints"]
-        .as_array()
-        .and_then(|js| {
-            js.iter().find(|j| {
-                let b = [j["bodies"][0].as_u64(), j["bodies"][1].as_u64()];
-                b == [Some(root as u64), Some(pushed as u64)]
-                    || b == [Some(pushed as u64), Some(root as u64)]
-            })
-        })
-        .cloned()
-        .ok_or_else(|| CliError::Input("joint vanished from the model".into()))?;
-    let pivot0 = [
-        joint["position"][0].as_f64().unwrap_or(f64::NAN),
-        joint["position"][1].as_f64().unwrap_or(f64::NAN),
-    ];
-    let last = joints.bodies.graph.frames as usize - 1;
+    joint_state_of(joints, model, id)
+}
+
+/// The state of the model's revolute joint `id` at the end of the learned scene, its parent body
+/// as the root side.
+pub fn joint_state_of(joints: &JointSet, model: &Model, id: u32) -> Result<JointState, CliError> {
+    let joint = model
+        .joints
+        .iter()
+        .find(|j| j.id == id && j.kind == articulate_joints::JointKind::Revolute)
+        .ok_or_else(|| CliError::Input(format!("the model has no revolute joint {id}")))?;
+    let (root, pushed) = (joint.parent, joint.child);
+    check_bodies_exist(joints, joint.id, [root, pushed])?;
+    let pivot0 = joint.position;
+    let last = (joints.bodies.graph.frames as usize).saturating_sub(1);
     let a_now = body_points(joints, root, last);
     let b_now = body_points(joints, pushed, last);
     // The pivot moves with the root body: map it from frame 0 to now.
     let a_first = body_points(joints, root, 0);
     let fit = rigid_fit(&a_first, &a_now).map_err(CliError::input)?;
-    let [root_side, pushed_side] = sides_of(model_typed, root, pushed);
+    let [root_side, pushed_side] = sides_of(model, root, pushed);
     let points_of = |bodies: &[u32]| -> Vec<[f64; 2]> {
         bodies
             .iter()
@@ -486,6 +484,17 @@ pub fn joint_state(joints: &JointSet, model: &Model) -> Result<JointState, CliEr
         pushed_points_first: body_points(joints, pushed, 0),
         others: [points_of(&root_side), points_of(&pushed_side)],
     })
+}
+
+fn check_bodies_exist(joints: &JointSet, joint: u32, bodies: [u32; 2]) -> Result<(), CliError> {
+    let nb = joints.bodies.bodies.len();
+    if bodies.iter().any(|&b| b as usize >= nb) {
+        return Err(CliError::Input(format!(
+            "the model's joint {joint} names bodies {} and {}; the joints hold {nb}",
+            bodies[0], bodies[1]
+        )));
+    }
+    Ok(())
 }
 
 /// The object's other bodies (not the background) on each side of the joint between `root` and
@@ -998,18 +1007,22 @@ pub fn slide_state(joints: &JointSet, model: &Model) -> Result<SlideState, CliEr
         .filter(|j| j.kind == articulate_joints::JointKind::Prismatic)
         .max_by(|a, b| a.confidence.total_cmp(&b.confidence))
         .ok_or_else(|| CliError::Input("the model has no prismatic joint to act on".into()))?;
+    slide_state_of(joints, model, joint.id)
+}
+
+/// The state of the model's prismatic joint `id` at the end of the learned scene.
+pub fn slide_state_of(joints: &JointSet, model: &Model, id: u32) -> Result<SlideState, CliError> {
+    let joint = model
+        .joints
+        .iter()
+        .find(|j| j.id == id && j.kind == articulate_joints::JointKind::Prismatic)
+        .ok_or_else(|| CliError::Input(format!("the model has no prismatic joint {id}")))?;
     let axis = joint.axis.unwrap_or([f64::NAN; 2]);
     let n = axis[0].hypot(axis[1]);
     if n.is_nan() || n <= 1e-9 {
         return Err(CliError::Input("the prismatic joint has no axis".into()));
     }
-    let nb = joints.bodies.bodies.len();
-    if joint.parent as usize >= nb || joint.child as usize >= nb {
-        return Err(CliError::Input(format!(
-            "the model's joint {} names bodies {} and {}; the joints hold {nb}",
-            joint.id, joint.parent, joint.child
-        )));
-    }
+    check_bodies_exist(joints, joint.id, [joint.parent, joint.child])?;
     let last = (joints.bodies.graph.frames as usize).saturating_sub(1);
     Ok(SlideState {
         joint: joint.id,
@@ -1020,6 +1033,121 @@ pub fn slide_state(joints: &JointSet, model: &Model) -> Result<SlideState, CliEr
         axis_first: [axis[0] / n, axis[1] / n],
         range: [joint.lower, joint.upper],
     })
+}
+
+/// One joint's part of a plan for several joints ([`plan_joints`]).
+#[derive(Clone, Debug, Serialize)]
+pub struct JointPlan {
+    /// The model's joint id.
+    pub joint: u32,
+    /// `"revolute"` or `"prismatic"`.
+    pub kind: &'static str,
+    /// Its parent (held) and child (pushed) bodies.
+    pub parent: u32,
+    /// See `parent`.
+    pub child: u32,
+    /// Joints between the object's root and this one (0: at the root).
+    pub depth: u32,
+    /// `"deg"` or `"px"`: the unit of `current`, `target`, `remaining`.
+    pub unit: &'static str,
+    /// The configuration now.
+    pub current: f64,
+    /// The target.
+    pub target: f64,
+    /// `target - current`.
+    pub remaining: f64,
+    /// The push (its `current`, `target`, `displacement`, `step` in radians or pixels).
+    pub push: Push,
+}
+
+/// Plan a push for each `(joint id, target)` of a learned scene (targets in degrees for a revolute
+/// joint, the angle between its links; pixels for a prismatic one, its slide), in the order to
+/// execute them: the joint nearest the object's root first (a push turns or slides everything
+/// beyond the joint, not the joints' own configurations, so the later pushes' contacts are planned
+/// where the earlier ones leave them only approximately: re-plan after each, as the closed loop
+/// does).
+pub fn plan_joints(
+    joints: &JointSet,
+    model: &Model,
+    targets: &[(u32, f64)],
+) -> Result<Vec<JointPlan>, CliError> {
+    let params = PlanParams::default();
+    let mut plans = Vec::new();
+    for &(id, target) in targets {
+        let joint = model
+            .joints
+            .iter()
+            .find(|j| j.id == id)
+            .ok_or_else(|| CliError::Input(format!("the model has no joint {id}")))?;
+        let depth = depth_of(model, joint.parent);
+        let plan = if joint.kind == articulate_joints::JointKind::Revolute {
+            let s = joint_state_of(joints, model, id)?;
+            let push = plan_revolute(
+                &s.root_points,
+                &s.pushed_points,
+                s.pivot,
+                target.to_radians(),
+                &params,
+            )
+            .map_err(CliError::input)?;
+            JointPlan {
+                joint: id,
+                kind: "revolute",
+                parent: joint.parent,
+                child: joint.child,
+                depth,
+                unit: "deg",
+                current: push.current.to_degrees(),
+                target,
+                remaining: push.displacement.to_degrees(),
+                push,
+            }
+        } else {
+            let s = slide_state_of(joints, model, id)?;
+            let current = s
+                .slide()
+                .ok_or_else(|| CliError::Input("the slide's parent has too few features".into()))?;
+            let push = articulate_plan::plan_prismatic(
+                &s.child_now,
+                &s.parent_now,
+                s.axis_now(),
+                current,
+                target,
+                &params,
+            )
+            .map_err(CliError::input)?;
+            JointPlan {
+                joint: id,
+                kind: "prismatic",
+                parent: joint.parent,
+                child: joint.child,
+                depth,
+                unit: "px",
+                current,
+                target,
+                remaining: target - current,
+                push,
+            }
+        };
+        plans.push(plan);
+    }
+    plans.sort_by_key(|p| (p.depth, p.joint));
+    Ok(plans)
+}
+
+/// Joints from the object's root to `body` along the model's tree.
+fn depth_of(model: &Model, body: u32) -> u32 {
+    let mut depth = 0;
+    let mut b = body;
+    // (At most one tree joint has a given child; the bound guards a malformed model.)
+    while let Some(j) = model.joints.iter().find(|j| j.in_tree && j.child == b) {
+        depth += 1;
+        b = j.parent;
+        if depth as usize > model.joints.len() {
+            break;
+        }
+    }
+    depth
 }
 
 /// Plan the first push of a slide toward `target_px` (`None`: the middle of the observed range)

@@ -150,7 +150,7 @@ fn run_json_matches_the_model_file() {
 }
 
 #[test]
-fn plan_json_for_a_slide_of_the_toy() {
+fn plan_json_for_a_slide_and_for_every_joint_of_the_toy() {
     let dir = common::temp_dir("json-plan-slide");
     let frames = dir.join("frames");
     let keep = dir.join("keep");
@@ -222,6 +222,61 @@ fn plan_json_for_a_slide_of_the_toy() {
     );
     let longest = articulate_plan::PlanParams::default().max_step_px;
     assert!((f(&push["length_px"]) - (10.0 - current).abs().min(longest)).abs() < 1e-9);
+
+    // A target for every joint of the toy (a chain with a branch): one plan each, in the order
+    // to execute them, the joint nearest the object's root first.
+    let targets: Vec<String> = m["joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|j| {
+            let v = if j["kind"] == "prismatic" { 10.0 } else { 60.0 };
+            format!("{}={v}", j["id"])
+        })
+        .collect();
+    let joints_file = keep.join("joints.bin");
+    let mut args = vec!["plan", "--joints", joints_file.to_str().unwrap(), "--json"];
+    for t in &targets {
+        args.extend(["--target", t.as_str()]);
+    }
+    let p = json_of(&args);
+    let plans = p["plans"].as_array().unwrap();
+    assert_eq!(plans.len(), targets.len());
+    let depths: Vec<f64> = plans.iter().map(|q| f(&q["depth"])).collect();
+    assert!(depths.windows(2).all(|w| w[0] <= w[1]), "{depths:?}");
+    assert_eq!(depths[0], 0.0);
+    for q in plans {
+        let j = &m["joints"][q["joint"].as_u64().unwrap() as usize];
+        assert_eq!(q["kind"], j["kind"]);
+        assert_eq!((&q["parent"], &q["child"]), (&j["parent"], &j["child"]));
+        let (unit, target) = if j["kind"] == "prismatic" {
+            ("px", 10.0)
+        } else {
+            ("deg", 60.0)
+        };
+        assert_eq!(q["unit"], unit);
+        assert!((f(&q["target"]) - target).abs() < 1e-12);
+        assert!((f(&q["current"]) + f(&q["remaining"]) - target).abs() < 1e-6);
+        let d = &q["push"]["direction"];
+        assert!((f(&d[0]).hypot(f(&d[1])) - 1.0).abs() < 1e-6);
+    }
+    // A joint the model does not have is an error naming the file.
+    let o = common::run(
+        "articulate",
+        &[
+            "plan",
+            "--joints",
+            joints_file.to_str().unwrap(),
+            "--target",
+            "99=1",
+        ],
+        None,
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        o.status.code() == Some(1) && err.contains("joints.bin") && err.contains("99"),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
