@@ -11,8 +11,8 @@
 //! tolerance, or reports why it cannot go on.
 
 use articulate_plan::{
-    link_angle, plan_revolute, plan_revolute_shaped, rigid_fit, rotate_about, PlanParams, Push,
-    Rigid2,
+    centroid, link_angle, plan_revolute, plan_revolute_shaped, rigid_fit, rotate_about, PlanParams,
+    Push, Rigid2,
 };
 use articulate_sim::{GroundTruth, Scene};
 use articulate_track::{GrayImage, Tracker, TrackerParams};
@@ -179,43 +179,15 @@ impl TaskOutcome {
     }
 }
 
-/// The revolute joint to act on, and its bodies as (root side, pushed side).
+/// The revolute joint to act on (the model's most confident), and its bodies as (root side,
+/// pushed side): its parent, toward the object's root, and its child.
 pub fn choose_joint(model: &Model) -> Option<(u32, u32, u32)> {
-    let model = serde_json::to_value(model).ok()?;
-    let joints = model["joints"].as_array()?;
-    let j = joints
+    model
+        .joints
         .iter()
-        .filter(|j| j["kind"] == "revolute")
-        .max_by(|a, b| {
-            a["confidence"]
-                .as_f64()
-                .unwrap_or(0.0)
-                .total_cmp(&b["confidence"].as_f64().unwrap_or(0.0))
-        })?;
-    let id = j["id"].as_u64()? as u32;
-    let a = j["bodies"][0].as_u64()? as u32;
-    let b = j["bodies"][1].as_u64()? as u32;
-    // The root of the object stays; push the other body.
-    let root = model["objects"].as_array()?.iter().find_map(|o| {
-        let bodies: Vec<u64> = o["bodies"]
-            .as_array()?
-            .iter()
-            .filter_map(|v| v.as_u64())
-            .collect();
-        if bodies.contains(&(a as u64)) {
-            o["root"]
-                .as_u64()
-                .or_else(|| o["root_body"].as_u64())
-                .or(Some(a as u64))
-        } else {
-            None
-        }
-    });
-    if root == Some(b as u64) {
-        Some((id, b, a))
-    } else {
-        Some((id, a, b))
-    }
+        .filter(|j| j.kind == articulate_joints::JointKind::Revolute)
+        .max_by(|a, b| a.confidence.total_cmp(&b.confidence))
+        .map(|j| (j.id, j.parent, j.child))
 }
 
 fn body_points(joints: &JointSet, body: u32, frame: usize) -> Vec<[f64; 2]> {
@@ -717,6 +689,29 @@ fn leaving_view(pivot: Option<[f64; 2]>, a: &[[f64; 2]], b: &[[f64; 2]], img: &R
     pivot.is_some_and(|p| !in_view(p, img)) || !mostly_inside(a) || !mostly_inside(b)
 }
 
+/// The joint's motion over a push from its surviving features' measurements (`samples`: a turn
+/// each, or a slide each), and whether the push stalled: `None` when fewer than `needed` (or no)
+/// features survived (the manipulator covered the body: the push is taken as commanded). The
+/// median resists outliers. A push stalled when its command was clear (at least `clear`) and the
+/// joint moved, in the commanded direction, by less than `stall_fraction` of it (a motion against
+/// the command is no progress either).
+fn joint_motion(
+    mut samples: Vec<f64>,
+    needed: usize,
+    commanded: f64,
+    clear: f64,
+    stall_fraction: f64,
+) -> Option<(f64, bool)> {
+    if samples.is_empty() || samples.len() < needed {
+        return None;
+    }
+    samples.sort_by(|x, y| x.total_cmp(y));
+    let moved = samples[samples.len() / 2];
+    let stalled =
+        commanded.abs() >= clear && moved * commanded.signum() < stall_fraction * commanded.abs();
+    Some((moved, stalled))
+}
+
 const LEAVING_VIEW: &str =
     "the object is leaving the view (the pivot or most of a link is out of the image)";
 const BOTH_STALL: &str = "the joint does not move when either link is pushed (joint limit?)";
@@ -807,7 +802,7 @@ pub fn reach_angle(
         // The pushed body moves relative to the held one about the pivot only (the learned joint),
         // so each surviving feature measures the joint's rotation; the median resists outliers.
         let new_pivot = ta.apply(pivot);
-        let mut turns: Vec<f64> = sb
+        let turns: Vec<f64> = sb
             .iter()
             .zip(&db)
             .map(|(p, q)| {
@@ -818,22 +813,19 @@ pub fn reach_angle(
                     - std::f64::consts::PI
             })
             .collect();
+        // Only a clear command (4 tolerances) tells a stall from tracking noise near the target.
+        let needed = params.min_features.min(b_now.len());
+        let clear = 4.0 * params.tolerance_rad;
         let (turn, stalled) =
-            if turns.is_empty() || turns.len() < params.min_features.min(b_now.len()) {
-                // The manipulator covered the whole pushed body: take the commanded rotation (open
-                // loop for this push); the next push re-measures from freshly seeded features.
-                open_loop_pushes += 1;
-                (commanded, false)
-            } else {
-                turns.sort_by(|x, y| x.total_cmp(y));
-                let turn = turns[turns.len() / 2];
-                // Only a clear command tells a stall from tracking noise near the target (4
-                // tolerances); a turn against the command is no progress either.
-                let clear = commanded.abs() >= 4.0 * params.tolerance_rad;
-                (
-                    turn,
-                    clear && turn * commanded.signum() < params.stall_fraction * commanded.abs(),
-                )
+            match joint_motion(turns, needed, commanded, clear, params.stall_fraction) {
+                Some(m) => m,
+                None => {
+                    // The manipulator covered the whole pushed body: take the commanded rotation
+                    // (open loop for this push); the next push re-measures from freshly seeded
+                    // features.
+                    open_loop_pushes += 1;
+                    (commanded, false)
+                }
             };
         let a_new: Vec<[f64; 2]> = a_now.iter().map(|&p| ta.apply(p)).collect();
         let b_new: Vec<[f64; 2]> = b_now
@@ -977,7 +969,7 @@ impl SlideState {
     /// first frame (its features' centroid, seen from the parent's first-frame pose), pixels.
     pub fn slide(&self) -> Option<f64> {
         let m = self.parent_motion()?.inverse();
-        let (c_now, c_first) = (mean(&self.child_now), mean(&self.child_first));
+        let (c_now, c_first) = (centroid(&self.child_now), centroid(&self.child_first));
         let c = m.apply(c_now);
         let u = self.axis_first;
         Some((c[0] - c_first[0]) * u[0] + (c[1] - c_first[1]) * u[1])
@@ -985,17 +977,9 @@ impl SlideState {
 
     /// The axis now (turned with the parent).
     fn axis_now(&self) -> [f64; 2] {
-        let theta = self.parent_motion().map_or(0.0, |m| m.theta);
-        let (s, c) = theta.sin_cos();
-        let u = self.axis_first;
-        [c * u[0] - s * u[1], s * u[0] + c * u[1]]
+        self.parent_motion()
+            .map_or(self.axis_first, |m| m.rotate(self.axis_first))
     }
-}
-
-fn mean(p: &[[f64; 2]]) -> [f64; 2] {
-    let n = p.len().max(1) as f64;
-    let s = p.iter().fold([0.0, 0.0], |a, q| [a[0] + q[0], a[1] + q[1]]);
-    [s[0] / n, s[1] / n]
 }
 
 /// The most confident prismatic joint of the model and its bodies' state at the end of the
@@ -1284,11 +1268,10 @@ pub fn reach_slide(
             track_bodies(&last_frame, &through, held, moved, !back.is_empty())?;
         rescued += found_again;
         let th = held_motion(&held_pairs);
-        let (s, c) = th.theta.sin_cos();
-        let u_new = [c * u[0] - s * u[1], s * u[0] + c * u[1]];
+        let u_new = th.rotate(u);
         // The moved body slides along the axis relative to the held one: each surviving feature
         // measures the slide; the median resists outliers.
-        let mut slides: Vec<f64> = sm
+        let slides: Vec<f64> = sm
             .iter()
             .zip(&dm)
             .map(|(p, q)| {
@@ -1296,21 +1279,15 @@ pub fn reach_slide(
                 (q[0] - h[0]) * u_new[0] + (q[1] - h[1]) * u_new[1]
             })
             .collect();
-        let open_loop = slides.is_empty() || slides.len() < params.min_features.min(moved.len());
-        let (slide, stalled) = if open_loop {
+        // Slides are measured to a tenth of a pixel: a command of two tolerances is clear.
+        let needed = params.min_features.min(moved.len());
+        let clear = 2.0 * params.tolerance_px;
+        let measured = joint_motion(slides, needed, moved_command, clear, params.stall_fraction);
+        let open_loop = measured.is_none();
+        if open_loop {
             open_loop_pushes += 1;
-            (moved_command, false)
-        } else {
-            slides.sort_by(|x, y| x.total_cmp(y));
-            let slide = slides[slides.len() / 2];
-            // Slides are measured to a tenth of a pixel: a command of two tolerances is clear.
-            let clear = moved_command.abs() >= 2.0 * params.tolerance_px;
-            (
-                slide,
-                clear
-                    && slide * moved_command.signum() < params.stall_fraction * moved_command.abs(),
-            )
-        };
+        }
+        let (slide, stalled) = measured.unwrap_or((moved_command, false));
         let held_new: Vec<[f64; 2]> = held.iter().map(|&p| th.apply(p)).collect();
         let moved_new: Vec<[f64; 2]> = moved
             .iter()

@@ -17,6 +17,14 @@ fn json_of(args: &[&str]) -> Value {
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("not JSON ({e}): {text}"))
 }
 
+/// Run `articulate args`, which must fail on its input (exit 1); its stderr.
+fn input_error(args: &[&str]) -> String {
+    let o = common::run("articulate", args, None);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(1), "articulate {args:?}: {err}");
+    err
+}
+
 fn f(v: &Value) -> f64 {
     v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
 }
@@ -130,20 +138,16 @@ fn run_json_matches_the_model_file() {
         "{text}"
     );
     // The scissors have no prismatic joint: a slide target is an error naming the file.
-    let o = common::run(
-        "articulate",
-        &[
-            "plan",
-            "--joints",
-            keep.join("joints.bin").to_str().unwrap(),
-            "--slide",
-            "5",
-        ],
-        None,
-    );
-    let err = String::from_utf8_lossy(&o.stderr);
+    let joints_file = keep.join("joints.bin");
+    let err = input_error(&[
+        "plan",
+        "--joints",
+        joints_file.to_str().unwrap(),
+        "--slide",
+        "5",
+    ]);
     assert!(
-        o.status.code() == Some(1) && err.contains("joints.bin") && err.contains("prismatic"),
+        err.contains("joints.bin") && err.contains("prismatic"),
         "{err}"
     );
     std::fs::remove_dir_all(&dir).ok();
@@ -261,22 +265,14 @@ fn plan_json_for_a_slide_and_for_every_joint_of_the_toy() {
         assert!((f(&d[0]).hypot(f(&d[1])) - 1.0).abs() < 1e-6);
     }
     // A joint the model does not have is an error naming the file.
-    let o = common::run(
-        "articulate",
-        &[
-            "plan",
-            "--joints",
-            joints_file.to_str().unwrap(),
-            "--target",
-            "99=1",
-        ],
-        None,
-    );
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        o.status.code() == Some(1) && err.contains("joints.bin") && err.contains("99"),
-        "{err}"
-    );
+    let err = input_error(&[
+        "plan",
+        "--joints",
+        joints_file.to_str().unwrap(),
+        "--target",
+        "99=1",
+    ]);
+    assert!(err.contains("joints.bin") && err.contains("99"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
 

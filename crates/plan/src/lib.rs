@@ -116,11 +116,14 @@ pub struct Rigid2 {
 impl Rigid2 {
     /// Apply to a point.
     pub fn apply(&self, p: [f64; 2]) -> [f64; 2] {
+        let r = self.rotate(p);
+        [r[0] + self.t[0], r[1] + self.t[1]]
+    }
+
+    /// Turn a vector (a direction: the rotation alone, no translation).
+    pub fn rotate(&self, v: [f64; 2]) -> [f64; 2] {
         let (s, c) = self.theta.sin_cos();
-        [
-            c * p[0] - s * p[1] + self.t[0],
-            s * p[0] + c * p[1] + self.t[1],
-        ]
+        [c * v[0] - s * v[1], s * v[0] + c * v[1]]
     }
 
     /// The rotation by `theta` (radians) about `centre`.
@@ -153,7 +156,8 @@ fn finite(points: &[[f64; 2]]) -> bool {
     points.iter().all(|p| p[0].is_finite() && p[1].is_finite())
 }
 
-fn centroid(p: &[[f64; 2]]) -> [f64; 2] {
+/// The mean of `p` (NaN when empty).
+pub fn centroid(p: &[[f64; 2]]) -> [f64; 2] {
     let n = p.len() as f64;
     let (sx, sy) = p.iter().fold((0.0, 0.0), |a, q| (a.0 + q[0], a.1 + q[1]));
     [sx / n, sy / n]
