@@ -49,6 +49,11 @@ pub struct TaskParams {
     /// nothing, without moving the joint); the loop then pushes the other link (and gives up when
     /// both stall in turn; a slide first tries another contact on the same link).
     pub stall_fraction: f64,
+    /// A revolute push is unsafe when it would take at least one in this many of a link's
+    /// features out of the view (turning the link out, or, if it stalls, dragging the object
+    /// along by the push's length); the loop then pushes the other link, if its push is safe.
+    /// `None` always pushes the link the model and the stalls choose.
+    pub view_fraction: Option<u32>,
     /// Planner parameters.
     pub plan: PlanParams,
     /// How the links' visible areas are found, for the angle between the links; `None` measures
@@ -67,6 +72,7 @@ impl Default for TaskParams {
             min_features: 1,
             stall_fraction: 0.25,
             contact_attempts: 3,
+            view_fraction: Some(10),
             plan: PlanParams::default(),
             area: Some(AreaParams::default()),
         }
@@ -268,6 +274,15 @@ pub struct JointState {
     pub others: [Vec<[f64; 2]>; 2],
 }
 
+impl JointState {
+    /// Exchange the two links' roles: the pushed one is held, the held one pushed.
+    fn swap_roles(&mut self) {
+        std::mem::swap(&mut self.root_points, &mut self.pushed_points);
+        std::mem::swap(&mut self.root_points_first, &mut self.pushed_points_first);
+        self.others.swap(0, 1);
+    }
+}
+
 /// The links' areas found so far, in the first frame's coordinates: for each cell of
 /// [`AREA_CELL_PX`] pixels, in how many measurements it was found on the link.
 #[derive(Clone, Debug, Default)]
@@ -336,6 +351,14 @@ pub struct LinkShapes {
     pub pushed: Vec<[f64; 2]>,
     /// Area pixels found for (root, pushed); 0 where the features stand for the link.
     pub area_pixels: [u32; 2],
+}
+
+impl LinkShapes {
+    /// Exchange the two links' roles (see [`JointState::swap_roles`]).
+    fn swap(&mut self) {
+        std::mem::swap(&mut self.root, &mut self.pushed);
+        self.area_pixels.swap(0, 1);
+    }
 }
 
 /// Each link's visible area in `now` (see [`crate::link_area`]), found from the bodies' motions
@@ -681,6 +704,24 @@ fn held_motion((from, to): &Tracked) -> Rigid2 {
     }
 }
 
+/// How many of `points` now in view, away from the edge, `moved` takes out of the view or to
+/// within the tracker's half window of its edge (where it is lost, and the angle can no longer
+/// be measured on it).
+fn newly_near_edge(
+    points: &[[f64; 2]],
+    moved: &dyn Fn([f64; 2]) -> [f64; 2],
+    img: &RgbImage,
+) -> usize {
+    let margin = (TrackerParams::default().window / 2) as f64;
+    let (w, h) = (img.width() as f64 - 1.0, img.height() as f64 - 1.0);
+    let near =
+        |q: [f64; 2]| q[0] < margin || q[1] < margin || q[0] > w - margin || q[1] > h - margin;
+    points
+        .iter()
+        .filter(|p| !near(**p) && near(moved(**p)))
+        .count()
+}
+
 /// Whether the camera no longer sees what the configuration is measured on: `pivot` (if any) out
 /// of the image, or most features of either body.
 fn leaving_view(pivot: Option<[f64; 2]>, a: &[[f64; 2]], b: &[[f64; 2]], img: &RgbImage) -> bool {
@@ -746,6 +787,63 @@ pub fn reach_angle(
     let mut swapped = false;
     let mut stalled_last = false;
     for _round in 0..params.max_rounds {
+        // Either link can be turned to set the angle between them. Near the image's edge, a push
+        // may take the object out of the view, where the angle can no longer be measured: by
+        // turning the pushed link out, or, when the link does not turn (a stall: its joint or the
+        // object's friction holds it), by dragging the whole object along. Push the other link
+        // when its push is safe and this one's is not.
+        let plan_on =
+            |a: &[[f64; 2]], b: &[[f64; 2]], a_shape: &[[f64; 2]], b_shape: &[[f64; 2]]| {
+                plan_revolute_shaped(
+                    a,
+                    b,
+                    a_shape,
+                    b_shape,
+                    state.pivot,
+                    target_rad,
+                    &params.plan,
+                )
+                .ok()
+            };
+        let safe = |b: &[[f64; 2]], push: &Push| {
+            let Some(fraction) = params.view_fraction else {
+                return true;
+            };
+            let few = |pts: &[[f64; 2]], moved: &dyn Fn([f64; 2]) -> [f64; 2]| {
+                newly_near_edge(pts, moved, &last_frame) * (fraction as usize) < pts.len()
+            };
+            let (pivot, rotation) = (state.pivot, push.rotation);
+            let drag = |p: [f64; 2]| {
+                [
+                    p[0] + push.length_px * push.direction[0],
+                    p[1] + push.length_px * push.direction[1],
+                ]
+            };
+            few(b, &|p| rotate_about(p, pivot, rotation))
+                && few(&state.root_points, &drag)
+                && few(&state.pushed_points, &drag)
+        };
+        let here = plan_on(
+            &state.root_points,
+            &state.pushed_points,
+            &shapes.root,
+            &shapes.pushed,
+        );
+        // (Not back onto a link whose last push stalled.)
+        if !stalled_last && here.is_some_and(|p| !safe(&state.pushed_points, &p)) {
+            let there = plan_on(
+                &state.pushed_points,
+                &state.root_points,
+                &shapes.pushed,
+                &shapes.root,
+            );
+            if there.is_some_and(|p| safe(&state.root_points, &p)) {
+                state.swap_roles();
+                std::mem::swap(&mut memory.root, &mut memory.pushed);
+                shapes.swap();
+                swapped = !swapped;
+            }
+        }
         let plan = |pushed: &[[f64; 2]]| {
             plan_revolute_shaped(
                 &state.root_points,
@@ -858,9 +956,7 @@ pub fn reach_angle(
                 reason = Some(BOTH_STALL.into());
                 break;
             }
-            std::mem::swap(&mut state.root_points, &mut state.pushed_points);
-            std::mem::swap(&mut state.root_points_first, &mut state.pushed_points_first);
-            state.others.swap(0, 1);
+            state.swap_roles();
             std::mem::swap(&mut memory.root, &mut memory.pushed);
             swapped = !swapped;
         }

@@ -7,8 +7,10 @@
 //! Seeds: the demo's (scissors 1); stapler 8, where the link the model calls pushed is the
 //! object's heavy part, so pushing it slides the whole stapler and the loop must push the other
 //! link; scissors 23, where the exposure changes between the first frame and the task, so the
-//! links' areas are found only with the light compensated. On the demo's scissors the features
-//! sit on the finger rings' rims, off the links' axes: the angle on them alone ends 4° off.
+//! links' areas are found only with the light compensated; stapler 25, at the image's corner,
+//! where the loop must push the link whose push keeps the object in view. On the demo's scissors
+//! the features sit on the finger rings' rims, off the links' axes: the angle on them alone ends
+//! 4° off.
 //! Slides: the toy's seed 4, whose model calls the board the slide's child (pushing it slides the
 //! whole toy, and a second contact lands on the arm hinged on the slider: the loop must try
 //! another contact, then the other body); seed 20, where the arm covers every feature of the held
@@ -92,12 +94,27 @@ fn a_change_of_exposure_does_not_hide_the_links_areas() {
 
 #[test]
 fn an_object_pushed_out_of_view_is_reported_not_reached() {
-    // Stapler 25 lies at the image's corner; after the first push most of one link and the pivot
-    // are out of view. Measured on what is left, the angle would read 90° while the truth is 85°.
-    let t = task("stapler", 25, &TaskParams::default());
+    // Stapler 25 lies at the image's corner. Made to push the link the model chose, the loop
+    // drags the stapler out of view with the first push (the arm does not open: the push stalls);
+    // measured on what is left, the angle would read 90° while the truth is 85°.
+    let forced = TaskParams {
+        view_fraction: None,
+        ..TaskParams::default()
+    };
+    let t = task("stapler", 25, &forced);
     assert!(!t.reached);
     let reason = t.reason.unwrap_or_default();
     assert!(reason.contains("leaving the view"), "{reason}");
+}
+
+#[test]
+fn near_the_edge_the_loop_pushes_the_link_that_keeps_the_object_in_view() {
+    // The same stapler with the defaults: the top arm's push would drag the stapler out of the
+    // image if it stalled (it does), the base's push, the other way, keeps it in view.
+    let t = task("stapler", 25, &TaskParams::default());
+    assert!(t.switched_link);
+    assert!(t.reached, "{:?}", t.reason);
+    assert!(error_from_truth_deg(&t) <= 2.0, "true {:?}", t.true_value);
 }
 
 #[test]
