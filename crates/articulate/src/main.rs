@@ -35,7 +35,7 @@ const EXAMPLES: &str = "Examples:
 enum Command {
     /// Simulate a robot pushing scissors, learn their model, and open the blades to 90°.
     #[command(
-        after_help = "Examples:\n  articulate demo\n  articulate demo --object pliers --seed 3 --angle 60 --out out/pliers\n  articulate demo --json | jq .joints"
+        after_help = "Examples:\n  articulate demo\n  articulate demo --object pliers --seed 3 --angle 60 --out out/pliers\n  articulate demo --object toy --target 1=120 --target 0=25 --out out/toy\n  articulate demo --json | jq .joints"
     )]
     Demo {
         /// Output folder.
@@ -56,6 +56,12 @@ enum Command {
         /// given the slide task to the middle of the range the exploration showed.
         #[arg(long, value_name = "PX")]
         slide: Option<f64>,
+        /// A target for one joint of the learned model (its id, and degrees between the links of
+        /// a revolute joint or pixels of a prismatic joint's slide), instead of `--angle` and
+        /// `--slide`; repeat for several: the closed loop brings them there one after the other,
+        /// the joint nearest the object's root first (see `articulate plan --target`).
+        #[arg(long = "target", value_name = "JOINT=VALUE", value_parser = parse_joint_target, conflicts_with_all = ["angle", "slide"])]
+        targets: Vec<(u32, f64)>,
         /// Print one JSON object on stdout (what was simulated, learned and done; timings; output
         /// paths) instead of the human summary.
         #[arg(long)]
@@ -501,6 +507,7 @@ fn demo(
     object: &str,
     seed: u64,
     task_target: eval::EvalTask,
+    joint_targets: &[(u32, f64)],
     json_summary: bool,
     verbosity: &cli::Verbosity,
 ) -> Result<(), CliError> {
@@ -574,19 +581,43 @@ fn demo(
             ..Interaction::default()
         },
     )?;
-    // The task.
-    let outcome = task::reach(
-        &mut scene,
-        &recording.frames[0],
-        &out.joints,
-        &out.model,
-        // An explicit slide is for a prismatic joint even if the model has none (then it says so).
-        match task_target.slide_px {
-            Some(d) => task::Target::Slide(Some(d)),
-            None => task_target.target_for(&out.model),
+    // The task: one joint, or each of `joint_targets` in turn.
+    let chain = if joint_targets.is_empty() {
+        Vec::new()
+    } else {
+        task::reach_joints(
+            &mut scene,
+            &recording.frames[0],
+            &recording.frames[last],
+            &out.joints,
+            &out.model,
+            joint_targets,
+            &task::TaskParams::default(),
+        )?
+    };
+    let outcome = match chain.first() {
+        // The pictures: the first joint's plan, every joint's frames.
+        Some(first) => task::TaskOutcome {
+            frames: chain
+                .iter()
+                .flat_map(|j| j.outcome.frames.iter().cloned())
+                .collect(),
+            ..first.outcome.clone()
         },
-        &task::TaskParams::default(),
-    )?;
+        None => task::reach(
+            &mut scene,
+            &recording.frames[0],
+            &out.joints,
+            &out.model,
+            // An explicit slide is for a prismatic joint even if the model has none (then it
+            // says so).
+            match task_target.slide_px {
+                Some(d) => task::Target::Slide(Some(d)),
+                None => task_target.target_for(&out.model),
+            },
+            &task::TaskParams::default(),
+        )?,
+    };
     let mut written = vec![
         "model.json",
         "model.urdf",
@@ -638,25 +669,41 @@ fn demo(
         v["object"] = json!(object);
         v["seed"] = json!(seed);
         v["times"]["simulate_s"] = json!(sim_s);
-        v["task"] = serde_json::to_value(&outcome).map_err(CliError::input)?;
+        if chain.is_empty() {
+            v["task"] = serde_json::to_value(&outcome).map_err(CliError::input)?;
+        } else {
+            v["joint_tasks"] = serde_json::to_value(&chain).map_err(CliError::input)?;
+        }
         v["total_s"] = json!(start.elapsed().as_secs_f64());
         return print_json(&v);
     }
-    let (unit, what) = match outcome.joint_kind {
-        "prismatic" => (" px", "slide of the prismatic joint"),
-        _ => ("°", "angle between the links"),
+    let line = |o: &task::TaskOutcome, true_end: Option<f64>| {
+        let (unit, what) = match o.joint_kind {
+            "prismatic" => (" px", "slide of the prismatic joint"),
+            _ => ("°", "angle between the links"),
+        };
+        let truth_txt = true_end.map_or("unknown".into(), |d| format!("{d:.1}{unit}"));
+        format!(
+            "{what} {:.1}{unit} -> {:.1}{unit} measured, {truth_txt} true; target {:.1}{unit} ({} pushes{})",
+            o.start,
+            o.measured,
+            o.target,
+            o.pushes.len(),
+            o.reason.as_ref().map_or(String::new(), |r| format!("; stopped: {r}"))
+        )
     };
-    let truth_txt = outcome
-        .true_value
-        .map_or("unknown".into(), |d| format!("{d:.1}{unit}"));
-    println!(
-        "task: {what} {:.1}{unit} -> {:.1}{unit} measured, {truth_txt} true; target {:.1}{unit} ({} pushes{})",
-        outcome.start,
-        outcome.measured,
-        outcome.target,
-        outcome.pushes.len(),
-        outcome.reason.as_ref().map_or(String::new(), |r| format!("; stopped: {r}"))
-    );
+    if chain.is_empty() {
+        println!("task: {}", line(&outcome, outcome.true_value));
+    } else {
+        // The truth once every joint's loop has run (a later push may move an earlier joint).
+        for j in &chain {
+            println!(
+                "task, joint {}: {}",
+                j.joint,
+                line(&j.outcome, j.final_true)
+            );
+        }
+    }
     println!("outputs: {} (model.json, model.urdf, model.dot, overlay.png, trails.png, exploration.gif, plan.png, final.png, frames/, task_frames/, intermediate/)", out_dir.display());
     println!("total {:.1} s", start.elapsed().as_secs_f64());
     Ok(())
@@ -671,6 +718,7 @@ fn run(args: Args) -> Result<(), CliError> {
             seed,
             angle,
             slide,
+            targets,
             json,
         } => demo(
             &out,
@@ -680,6 +728,7 @@ fn run(args: Args) -> Result<(), CliError> {
                 angle_rad: angle.to_radians(),
                 slide_px: slide,
             },
+            &targets,
             json,
             &verbosity,
         ),

@@ -151,6 +151,56 @@ pub struct TaskOutcome {
     /// All frames of the task (for pictures).
     #[serde(skip)]
     pub frames: Vec<RgbImage>,
+    /// Where the loop left the object's bodies' features (by model body id; the two it acted on
+    /// as measured, the others as they moved with their side of the joint), in the order of
+    /// [`Bodies::first`]; empty for a task that could not start.
+    #[serde(skip)]
+    pub bodies_now: BodyPoints,
+}
+
+/// Features per body, by the model's body id.
+pub type BodyPoints = std::collections::BTreeMap<u32, Vec<[f64; 2]>>;
+
+/// What the robot knows of the object's bodies: each one's features in the first frame of the
+/// learned scene and now, in the same order. The loops start from it and leave it where the
+/// object is ([`TaskOutcome::bodies_now`]), so that the next joint of a chain starts from there.
+#[derive(Clone, Debug, Default)]
+pub struct Bodies {
+    /// In the first frame of the learned scene.
+    pub first: BodyPoints,
+    /// Now.
+    pub now: BodyPoints,
+}
+
+impl Bodies {
+    /// At the end of the learned scene: every body of the model but the background.
+    pub fn learned(joints: &JointSet, model: &Model) -> Bodies {
+        let last = (joints.bodies.graph.frames as usize).saturating_sub(1);
+        let mut out = Bodies::default();
+        for b in model.bodies.iter().filter(|b| !b.background) {
+            if (b.id as usize) < joints.bodies.bodies.len() {
+                out.first.insert(b.id, body_points(joints, b.id, 0));
+                out.now.insert(b.id, body_points(joints, b.id, last));
+            }
+        }
+        out
+    }
+
+    fn of(&self, body: u32) -> Result<(Vec<[f64; 2]>, Vec<[f64; 2]>), CliError> {
+        match (self.first.get(&body), self.now.get(&body)) {
+            (Some(f), Some(n)) => Ok((f.clone(), n.clone())),
+            _ => Err(CliError::Input(format!(
+                "body {body} is not one of the object's bodies"
+            ))),
+        }
+    }
+
+    /// The bodies `ids`, each with its features now.
+    fn now_of(&self, ids: &[u32]) -> Vec<(u32, Vec<[f64; 2]>)> {
+        ids.iter()
+            .filter_map(|&b| self.now.get(&b).map(|p| (b, p.clone())))
+            .collect()
+    }
 }
 
 impl TaskOutcome {
@@ -176,6 +226,7 @@ impl TaskOutcome {
             reached: false,
             reason: Some(reason),
             frames: Vec::new(),
+            bodies_now: BodyPoints::new(),
         }
     }
 
@@ -268,10 +319,13 @@ pub struct JointState {
     pub root_points_first: Vec<[f64; 2]>,
     /// The pushed body features in the first frame.
     pub pushed_points_first: Vec<[f64; 2]>,
-    /// Features now of the object's other bodies (not the background) on the root's side of the
-    /// joint, which move with the root in a push, and on the pushed body's side (links beyond it
-    /// in a chain), which move with it. A link's area is not taken where one of theirs is nearer.
-    pub others: [Vec<[f64; 2]>; 2],
+    /// The model's ids of the root-side and the pushed body.
+    pub bodies: [u32; 2],
+    /// The object's other bodies (not the background), with their features now, on the root's
+    /// side of the joint, which move with the root in a push, and on the pushed body's side
+    /// (links beyond it in a chain), which move with it. A link's area is not taken where one of
+    /// theirs is nearer.
+    pub others: [Vec<(u32, Vec<[f64; 2]>)>; 2],
 }
 
 impl JointState {
@@ -279,7 +333,16 @@ impl JointState {
     fn swap_roles(&mut self) {
         std::mem::swap(&mut self.root_points, &mut self.pushed_points);
         std::mem::swap(&mut self.root_points_first, &mut self.pushed_points_first);
+        self.bodies.swap(0, 1);
         self.others.swap(0, 1);
+    }
+
+    /// Where the bodies are now, by id.
+    fn bodies_now(&self) -> BodyPoints {
+        let mut out: BodyPoints = self.others.iter().flatten().cloned().collect();
+        out.insert(self.bodies[0], self.root_points.clone());
+        out.insert(self.bodies[1], self.pushed_points.clone());
+        out
     }
 }
 
@@ -406,7 +469,13 @@ pub fn link_shapes(
     let mut root_area = areas.pop().unwrap_or_default();
     // Not where another link of the object is nearer: in a chain the links beyond the pushed one
     // move with it, and their pixels match its motion too.
-    let others: Vec<[f64; 2]> = state.others.iter().flatten().copied().collect();
+    let others: Vec<[f64; 2]> = state
+        .others
+        .iter()
+        .flatten()
+        .flat_map(|(_, p)| p)
+        .copied()
+        .collect();
     if !others.is_empty() {
         let nearest = |pts: &[[f64; 2]], q: [f64; 2]| {
             pts.iter()
@@ -449,35 +518,37 @@ pub fn joint_state(joints: &JointSet, model: &Model) -> Result<JointState, CliEr
 /// The state of the model's revolute joint `id` at the end of the learned scene, its parent body
 /// as the root side.
 pub fn joint_state_of(joints: &JointSet, model: &Model, id: u32) -> Result<JointState, CliError> {
-    let joint = model
+    let joint = revolute_joint(model, id)?;
+    check_bodies_exist(joints, joint.id, [joint.parent, joint.child])?;
+    joint_state_in(model, &Bodies::learned(joints, model), id)
+}
+
+fn revolute_joint(model: &Model, id: u32) -> Result<&articulate_model::ModelJoint, CliError> {
+    model
         .joints
         .iter()
         .find(|j| j.id == id && j.kind == articulate_joints::JointKind::Revolute)
-        .ok_or_else(|| CliError::Input(format!("the model has no revolute joint {id}")))?;
+        .ok_or_else(|| CliError::Input(format!("the model has no revolute joint {id}")))
+}
+
+/// The state of the model's revolute joint `id` with the bodies where `bodies` has them, its
+/// parent body as the root side.
+pub fn joint_state_in(model: &Model, bodies: &Bodies, id: u32) -> Result<JointState, CliError> {
+    let joint = revolute_joint(model, id)?;
     let (root, pushed) = (joint.parent, joint.child);
-    check_bodies_exist(joints, joint.id, [root, pushed])?;
-    let pivot0 = joint.position;
-    let last = (joints.bodies.graph.frames as usize).saturating_sub(1);
-    let a_now = body_points(joints, root, last);
-    let b_now = body_points(joints, pushed, last);
+    let (a_first, a_now) = bodies.of(root)?;
+    let (b_first, b_now) = bodies.of(pushed)?;
     // The pivot moves with the root body: map it from frame 0 to now.
-    let a_first = body_points(joints, root, 0);
     let fit = rigid_fit(&a_first, &a_now).map_err(CliError::input)?;
     let [root_side, pushed_side] = sides_of(model, root, pushed);
-    let points_of = |bodies: &[u32]| -> Vec<[f64; 2]> {
-        bodies
-            .iter()
-            .filter(|&&b| (b as usize) < joints.bodies.bodies.len())
-            .flat_map(|&b| body_points(joints, b, last))
-            .collect()
-    };
     Ok(JointState {
-        pivot: fit.apply(pivot0),
+        pivot: fit.apply(joint.position),
         root_points: a_now,
         pushed_points: b_now,
         root_points_first: a_first,
-        pushed_points_first: body_points(joints, pushed, 0),
-        others: [points_of(&root_side), points_of(&pushed_side)],
+        pushed_points_first: b_first,
+        bodies: [root, pushed],
+        others: [bodies.now_of(&root_side), bodies.now_of(&pushed_side)],
     })
 }
 
@@ -768,7 +839,19 @@ pub fn reach_angle(
     target_rad: f64,
     params: &TaskParams,
 ) -> Result<TaskOutcome, CliError> {
-    let mut state = joint_state(joints, model)?;
+    let state = joint_state(joints, model)?;
+    reach_angle_from(scene, first_frame, state, target_rad, params)
+}
+
+/// [`reach_angle`] from a given joint state (see [`joint_state_in`]); `first_frame` is the
+/// learned scene's, where the state's `*_first` features are.
+pub fn reach_angle_from(
+    scene: &mut Scene,
+    first_frame: &RgbImage,
+    mut state: JointState,
+    target_rad: f64,
+    params: &TaskParams,
+) -> Result<TaskOutcome, CliError> {
     let mut pushes = Vec::new();
     let mut open_loop_pushes = 0u32;
     let mut reason = None;
@@ -935,10 +1018,10 @@ pub fn reach_angle(
         state.pivot = new_pivot;
         // The other links move with their side of the joint.
         let [root_side, pushed_side] = &mut state.others;
-        for p in root_side.iter_mut() {
+        for p in root_side.iter_mut().flat_map(|(_, p)| p) {
             *p = ta.apply(*p);
         }
-        for p in pushed_side.iter_mut() {
+        for p in pushed_side.iter_mut().flat_map(|(_, p)| p) {
             *p = rotate_about(ta.apply(*p), new_pivot, turn);
         }
         frames_all.extend(new_frames);
@@ -1016,6 +1099,7 @@ pub fn reach_angle(
         reached,
         reason: if reached { None } else { reason },
         frames: frames_all,
+        bodies_now: state.bodies_now(),
     })
 }
 
@@ -1053,6 +1137,11 @@ pub struct SlideState {
     pub axis_first: [f64; 2],
     /// The slide's observed range in the learned scene, pixels (the model's `lower`, `upper`).
     pub range: [f64; 2],
+    /// The model's ids of the parent and the child body.
+    pub bodies: [u32; 2],
+    /// The object's other bodies (not the background) with their features now, on the parent's
+    /// side of the joint and on the child's (see [`JointState::others`]).
+    pub others: [Vec<(u32, Vec<[f64; 2]>)>; 2],
 }
 
 impl SlideState {
@@ -1076,6 +1165,14 @@ impl SlideState {
         self.parent_motion()
             .map_or(self.axis_first, |m| m.rotate(self.axis_first))
     }
+
+    /// Where the bodies are now, by id.
+    fn bodies_now(&self) -> BodyPoints {
+        let mut out: BodyPoints = self.others.iter().flatten().cloned().collect();
+        out.insert(self.bodies[0], self.parent_now.clone());
+        out.insert(self.bodies[1], self.child_now.clone());
+        out
+    }
 }
 
 /// The most confident prismatic joint of the model and its bodies' state at the end of the
@@ -1092,26 +1189,40 @@ pub fn slide_state(joints: &JointSet, model: &Model) -> Result<SlideState, CliEr
 
 /// The state of the model's prismatic joint `id` at the end of the learned scene.
 pub fn slide_state_of(joints: &JointSet, model: &Model, id: u32) -> Result<SlideState, CliError> {
-    let joint = model
+    let joint = prismatic_joint(model, id)?;
+    check_bodies_exist(joints, joint.id, [joint.parent, joint.child])?;
+    slide_state_in(model, &Bodies::learned(joints, model), id)
+}
+
+fn prismatic_joint(model: &Model, id: u32) -> Result<&articulate_model::ModelJoint, CliError> {
+    model
         .joints
         .iter()
         .find(|j| j.id == id && j.kind == articulate_joints::JointKind::Prismatic)
-        .ok_or_else(|| CliError::Input(format!("the model has no prismatic joint {id}")))?;
+        .ok_or_else(|| CliError::Input(format!("the model has no prismatic joint {id}")))
+}
+
+/// The state of the model's prismatic joint `id` with the bodies where `bodies` has them.
+pub fn slide_state_in(model: &Model, bodies: &Bodies, id: u32) -> Result<SlideState, CliError> {
+    let joint = prismatic_joint(model, id)?;
     let axis = joint.axis.unwrap_or([f64::NAN; 2]);
     let n = axis[0].hypot(axis[1]);
     if n.is_nan() || n <= 1e-9 {
         return Err(CliError::Input("the prismatic joint has no axis".into()));
     }
-    check_bodies_exist(joints, joint.id, [joint.parent, joint.child])?;
-    let last = (joints.bodies.graph.frames as usize).saturating_sub(1);
+    let (parent_first, parent_now) = bodies.of(joint.parent)?;
+    let (child_first, child_now) = bodies.of(joint.child)?;
+    let [parent_side, child_side] = sides_of(model, joint.parent, joint.child);
     Ok(SlideState {
         joint: joint.id,
-        parent_first: body_points(joints, joint.parent, 0),
-        child_first: body_points(joints, joint.child, 0),
-        parent_now: body_points(joints, joint.parent, last),
-        child_now: body_points(joints, joint.child, last),
+        parent_first,
+        child_first,
+        parent_now,
+        child_now,
         axis_first: [axis[0] / n, axis[1] / n],
         range: [joint.lower, joint.upper],
+        bodies: [joint.parent, joint.child],
+        others: [bodies.now_of(&parent_side), bodies.now_of(&child_side)],
     })
 }
 
@@ -1215,6 +1326,160 @@ pub fn plan_joints(
     Ok(plans)
 }
 
+/// One joint's part of [`reach_joints`].
+#[derive(Clone, Debug, Serialize)]
+pub struct JointOutcome {
+    /// The model's joint id.
+    pub joint: u32,
+    /// Its loop, as [`reach_angle`] or [`reach_slide`] report it (the true value at the end of
+    /// that loop).
+    pub outcome: TaskOutcome,
+    /// The true configuration once every joint's loop has run (a later joint's pushes may move
+    /// an earlier one), in `outcome.unit`; `None` when it cannot be scored.
+    pub final_true: Option<f64>,
+    /// Bodies the loop did not act on whose features were lost on the way (fewer than two
+    /// survived its frames): their positions after it are only predicted (moved with their side
+    /// of the joint), and a later joint's loop on them starts from that prediction.
+    pub predicted_bodies: Vec<u32>,
+}
+
+/// Bring several joints of a learned object to their targets in closed loop, one joint after the
+/// other in the order of [`plan_joints`] (root first; targets as there: degrees for a revolute
+/// joint, pixels of slide for a prismatic one). Each joint's loop starts where the previous ones
+/// left the bodies: the two it acted on as it measured them ([`TaskOutcome::bodies_now`]), the
+/// others tracked through its frames (a push may move more than its joint). A joint whose loop
+/// stops short does not stop the others. `first_frame` and `last_frame` are the learned scene's.
+pub fn reach_joints(
+    scene: &mut Scene,
+    first_frame: &RgbImage,
+    last_frame: &RgbImage,
+    joints: &JointSet,
+    model: &Model,
+    targets: &[(u32, f64)],
+    params: &TaskParams,
+) -> Result<Vec<JointOutcome>, CliError> {
+    let order = plan_joints(joints, model, targets)?;
+    let mut bodies = Bodies::learned(joints, model);
+    let mut image = last_frame.clone();
+    let mut done = Vec::new();
+    for plan in &order {
+        let outcome = if plan.kind == "revolute" {
+            let state = joint_state_in(model, &bodies, plan.joint)?;
+            reach_angle_from(scene, first_frame, state, plan.target.to_radians(), params)?
+        } else {
+            let state = slide_state_in(model, &bodies, plan.joint)?;
+            reach_slide_from(scene, state, Some(plan.target), params)?
+        };
+        let untouched: BodyPoints = bodies
+            .now
+            .iter()
+            .filter(|(b, _)| **b != plan.parent && **b != plan.child)
+            .map(|(b, p)| (*b, p.clone()))
+            .collect();
+        bodies.now.extend(outcome.bodies_now.clone());
+        let seen = retrack(&image, &outcome.frames, &untouched)?;
+        let predicted: Vec<u32> = untouched
+            .keys()
+            .filter(|b| !seen.contains_key(b))
+            .copied()
+            .collect();
+        bodies.now.extend(seen);
+        if let Some(f) = outcome.frames.last() {
+            image = f.clone();
+        }
+        done.push((plan, outcome, predicted));
+    }
+    let truth = scene.truth();
+    let k = truth.frame_count - 1;
+    Ok(done
+        .into_iter()
+        .map(|(plan, outcome, predicted_bodies)| {
+            let (a, b) = (&bodies.now[&plan.parent], &bodies.now[&plan.child]);
+            let final_true = true_joint(&truth, k, a, b).and_then(|(j, links)| {
+                if plan.kind == "revolute" {
+                    true_angle(&truth, j, k).map(f64::to_degrees)
+                } else {
+                    let axis = slide_state_in(model, &bodies, plan.joint).ok()?.axis_first;
+                    (truth.joints[j].kind == articulate_sim::JointKind::Prismatic)
+                        .then(|| true_slide(&truth, links, k, axis))
+                        .flatten()
+                }
+            });
+            JointOutcome {
+                joint: plan.joint,
+                outcome,
+                final_true,
+                predicted_bodies,
+            }
+        })
+        .collect())
+}
+
+/// Track the features of `bodies` (seen in `start`) through `frames` and move each body by the
+/// rigid fit of its surviving features. A body with fewer than two survivors (the manipulator
+/// passed over it) is tracked again in one step from `start` to the last frame, which shows the
+/// scene clear; bodies that still have fewer are left out.
+fn retrack(
+    start: &RgbImage,
+    frames: &[RgbImage],
+    bodies: &BodyPoints,
+) -> Result<BodyPoints, CliError> {
+    let mut found = retrack_through(start, frames, bodies)?;
+    let lost: BodyPoints = bodies
+        .iter()
+        .filter(|(b, _)| !found.contains_key(b))
+        .map(|(b, p)| (*b, p.clone()))
+        .collect();
+    if let Some(clear) = frames.last() {
+        found.extend(retrack_through(start, std::slice::from_ref(clear), &lost)?);
+    }
+    Ok(found)
+}
+
+/// [`retrack`] through all of `frames`, without the second attempt.
+fn retrack_through(
+    start: &RgbImage,
+    frames: &[RgbImage],
+    bodies: &BodyPoints,
+) -> Result<BodyPoints, CliError> {
+    let seeds: Vec<(u32, [f64; 2])> = bodies
+        .iter()
+        .flat_map(|(b, pts)| pts.iter().map(move |p| (*b, *p)))
+        .filter(|(_, p)| in_view(*p, start))
+        .collect();
+    if seeds.is_empty() || frames.is_empty() {
+        return Ok(BodyPoints::new());
+    }
+    let starts: Vec<[f32; 2]> = seeds
+        .iter()
+        .map(|(_, p)| [p[0] as f32, p[1] as f32])
+        .collect();
+    let params = TrackerParams {
+        redetect: false,
+        ..TrackerParams::default()
+    };
+    let mut tracker =
+        Tracker::with_points(params, &gray(start), &starts).map_err(CliError::input)?;
+    for f in frames {
+        tracker.step(&gray(f)).map_err(CliError::input)?;
+    }
+    let mut pairs: std::collections::BTreeMap<u32, Tracked> = Default::default();
+    for (id, q) in tracker.alive() {
+        let (b, p) = seeds[id as usize];
+        let e = pairs.entry(b).or_default();
+        e.0.push(p);
+        e.1.push([q[0] as f64, q[1] as f64]);
+    }
+    Ok(pairs
+        .into_iter()
+        .filter(|(_, (from, _))| from.len() >= 2)
+        .filter_map(|(b, (from, to))| {
+            let m = robust_rigid_fit(&from, &to)?;
+            Some((b, bodies[&b].iter().map(|p| m.apply(*p)).collect()))
+        })
+        .collect())
+}
+
 /// Joints from the object's root to `body` along the model's tree.
 fn depth_of(model: &Model, body: u32) -> u32 {
     let mut depth = 0;
@@ -1268,7 +1533,17 @@ pub fn reach_slide(
     target_px: Option<f64>,
     params: &TaskParams,
 ) -> Result<TaskOutcome, CliError> {
-    let mut state = slide_state(joints, model)?;
+    let state = slide_state(joints, model)?;
+    reach_slide_from(scene, state, target_px, params)
+}
+
+/// [`reach_slide`] from a given state (see [`slide_state_in`]).
+pub fn reach_slide_from(
+    scene: &mut Scene,
+    mut state: SlideState,
+    target_px: Option<f64>,
+    params: &TaskParams,
+) -> Result<TaskOutcome, CliError> {
     let target = target_px.unwrap_or(0.5 * (state.range[0] + state.range[1]));
     if !target.is_finite() {
         return Err(CliError::Input(
@@ -1399,6 +1674,15 @@ pub fn reach_slide(
             state.parent_now = held_new;
             state.child_now = moved_new;
         }
+        // The other links move with their side of the joint.
+        let (held_side, moved_side) = if swapped { (1, 0) } else { (0, 1) };
+        for p in state.others[held_side].iter_mut().flat_map(|(_, p)| p) {
+            *p = th.apply(*p);
+        }
+        for p in state.others[moved_side].iter_mut().flat_map(|(_, p)| p) {
+            let h = th.apply(*p);
+            *p = [h[0] + slide * u_new[0], h[1] + slide * u_new[1]];
+        }
         // Contacts that stalled move with the bodies (a stall is often the whole object sliding).
         for c in &mut stalled_at {
             *c = th.apply(*c);
@@ -1465,6 +1749,7 @@ pub fn reach_slide(
         reached,
         reason: if reached { None } else { reason },
         frames: frames_all,
+        bodies_now: state.bodies_now(),
     })
 }
 

@@ -21,7 +21,9 @@
 
 use articulate::eval::{learn_frames, scene_spec};
 use articulate::pipeline::PipelineParams;
-use articulate::task::{reach, Target, TaskOutcome, TaskParams};
+use articulate::task::{
+    plan_joints, reach, reach_joints, JointOutcome, JointPlan, Target, TaskOutcome, TaskParams,
+};
 use articulate_sim::Scene;
 
 fn task(object: &str, seed: u64, params: &TaskParams) -> TaskOutcome {
@@ -172,4 +174,101 @@ fn in_a_chain_a_links_area_does_not_take_in_the_links_beyond_it() {
     let t = task("folding-rule", 0, &TaskParams::default());
     assert!(t.reached, "{:?}", t.reason);
     assert!(error_from_truth_deg(&t) <= 2.0, "true {:?}", t.true_value);
+}
+
+/// Learn `object` at `seed`, then bring every joint of the model to `target(plan)` in closed loop
+/// (`task::reach_joints`), the targets set from each joint's plan before any push.
+fn chain_task(
+    object: &str,
+    seed: u64,
+    target: impl Fn(&JointPlan) -> f64,
+) -> (Vec<JointPlan>, Vec<JointOutcome>) {
+    let spec = scene_spec(object).expect("known object");
+    let mut scene = Scene::new(&spec, seed).expect("scene");
+    let frames = scene.explore().expect("exploration");
+    let out = learn_frames(
+        &frames,
+        &format!("sim:{object}:{seed}"),
+        &spec,
+        &PipelineParams::default(),
+    )
+    .expect("pipeline");
+    let ids: Vec<(u32, f64)> = out.model.joints.iter().map(|j| (j.id, 0.0)).collect();
+    let plans = plan_joints(&out.joints, &out.model, &ids).expect("plans");
+    let targets: Vec<(u32, f64)> = plans.iter().map(|p| (p.joint, target(p))).collect();
+    let plans = plan_joints(&out.joints, &out.model, &targets).expect("plans");
+    let done = reach_joints(
+        &mut scene,
+        &frames[0],
+        frames.last().expect("frames"),
+        &out.joints,
+        &out.model,
+        &targets,
+        &TaskParams::default(),
+    )
+    .expect("the loops run");
+    (plans, done)
+}
+
+/// 25° towards a right angle, from where the plan found the joint.
+fn towards_right_angle(p: &JointPlan) -> f64 {
+    if p.current < 90.0 {
+        p.current + 25.0
+    } else {
+        p.current - 25.0
+    }
+}
+
+#[test]
+fn a_chain_is_brought_to_a_target_for_each_joint() {
+    // The folding rule's two hinges, root first; both must be within 2° of their targets once
+    // both loops have run.
+    for seed in [0, 3] {
+        let (plans, done) = chain_task("folding-rule", seed, towards_right_angle);
+        assert_eq!(done.len(), 2);
+        for (p, j) in plans.iter().zip(&done) {
+            assert_eq!(p.joint, j.joint, "in the plan's order");
+            assert!(j.outcome.reached, "{seed}: {:?}", j.outcome.reason);
+            let end = j.final_true.expect("the truth scores the end");
+            assert!(
+                (end - p.target).abs() <= 2.0,
+                "{seed}: joint {} true {end}, target {}",
+                j.joint,
+                p.target
+            );
+        }
+    }
+}
+
+#[test]
+fn a_push_on_one_joint_that_moves_another_is_seen_before_acting_on_that_one() {
+    // The toy, seed 1: the first loop (the hinge at the board's end) slides the block along the
+    // board by about 20 px; the slide's loop must start from where the block went (its features
+    // are tracked through the first loop's frames, found again after the arm has left), not from
+    // where the learned scene left it, and end within 2 px of its target.
+    let (plans, done) = chain_task("toy", 1, |p| {
+        if p.kind == "prismatic" {
+            p.current - 10.0
+        } else {
+            towards_right_angle(p)
+        }
+    });
+    let (k, slide) = done
+        .iter()
+        .enumerate()
+        .find(|(_, j)| j.outcome.joint_kind == "prismatic")
+        .expect("the toy's slide");
+    assert!(k > 0, "a hinge at the root comes first");
+    let learned = plans[k].current;
+    assert!(
+        (slide.outcome.start - learned).abs() > 10.0,
+        "the slide's loop started at {} (the learned scene's {learned})",
+        slide.outcome.start
+    );
+    let end = slide.final_true.expect("the truth scores the slide");
+    assert!(
+        (end - plans[k].target).abs() <= 2.0,
+        "true {end}, target {}",
+        plans[k].target
+    );
 }
