@@ -582,7 +582,7 @@ fn demo(
         },
     )?;
     // The task: one joint, or each of `joint_targets` in turn.
-    let chain = if joint_targets.is_empty() {
+    let mut chain = if joint_targets.is_empty() {
         Vec::new()
     } else {
         task::reach_joints(
@@ -595,13 +595,18 @@ fn demo(
             &task::TaskParams::default(),
         )?
     };
-    let outcome = match chain.first() {
-        // The pictures: the first joint's plan, every joint's frames.
+    // The pictures of several joints: the first push's plan, every joint's frames.
+    let frames: Vec<_> = chain
+        .iter_mut()
+        .flat_map(|j| std::mem::take(&mut j.outcome.frames))
+        .collect();
+    let first_pushed = chain
+        .iter()
+        .find(|j| !j.outcome.pushes.is_empty())
+        .or(chain.first());
+    let outcome = match first_pushed {
         Some(first) => task::TaskOutcome {
-            frames: chain
-                .iter()
-                .flat_map(|j| j.outcome.frames.iter().cloned())
-                .collect(),
+            frames,
             ..first.outcome.clone()
         },
         None => task::reach(
@@ -677,14 +682,14 @@ fn demo(
         v["total_s"] = json!(start.elapsed().as_secs_f64());
         return print_json(&v);
     }
-    let line = |o: &task::TaskOutcome, true_end: Option<f64>| {
+    let line = |o: &task::TaskOutcome, true_end: Option<f64>, when: &str| {
         let (unit, what) = match o.joint_kind {
             "prismatic" => (" px", "slide of the prismatic joint"),
             _ => ("°", "angle between the links"),
         };
         let truth_txt = true_end.map_or("unknown".into(), |d| format!("{d:.1}{unit}"));
         format!(
-            "{what} {:.1}{unit} -> {:.1}{unit} measured, {truth_txt} true; target {:.1}{unit} ({} pushes{})",
+            "{what} {:.1}{unit} -> {:.1}{unit} measured, {truth_txt} true{when}; target {:.1}{unit} ({} pushes{})",
             o.start,
             o.measured,
             o.target,
@@ -693,14 +698,14 @@ fn demo(
         )
     };
     if chain.is_empty() {
-        println!("task: {}", line(&outcome, outcome.true_value));
+        println!("task: {}", line(&outcome, outcome.true_value, ""));
     } else {
         // The truth once every joint's loop has run (a later push may move an earlier joint).
         for j in &chain {
             println!(
                 "task, joint {}: {}",
                 j.joint,
-                line(&j.outcome, j.final_true)
+                line(&j.outcome, j.final_true, " after every joint's loop")
             );
         }
     }

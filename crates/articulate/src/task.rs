@@ -52,7 +52,7 @@ pub struct TaskParams {
     /// A revolute push is unsafe when it would take at least one in this many of a link's
     /// features out of the view (turning the link out, or, if it stalls, dragging the object
     /// along by the push's length); the loop then pushes the other link, if its push is safe.
-    /// `None` always pushes the link the model and the stalls choose.
+    /// `None` (or 0) always pushes the link the model and the stalls choose.
     pub view_fraction: Option<u32>,
     /// Planner parameters.
     pub plan: PlanParams,
@@ -173,11 +173,12 @@ pub struct Bodies {
 }
 
 impl Bodies {
-    /// At the end of the learned scene: every body of the model but the background.
+    /// At the end of the learned scene: every body of the model (the background too, which can be
+    /// a joint's parent).
     pub fn learned(joints: &JointSet, model: &Model) -> Bodies {
         let last = (joints.bodies.graph.frames as usize).saturating_sub(1);
         let mut out = Bodies::default();
-        for b in model.bodies.iter().filter(|b| !b.background) {
+        for b in &model.bodies {
             if (b.id as usize) < joints.bodies.bodies.len() {
                 out.first.insert(b.id, body_points(joints, b.id, 0));
                 out.now.insert(b.id, body_points(joints, b.id, last));
@@ -889,7 +890,7 @@ pub fn reach_angle_from(
                 .ok()
             };
         let safe = |b: &[[f64; 2]], push: &Push| {
-            let Some(fraction) = params.view_fraction else {
+            let Some(fraction) = params.view_fraction.filter(|&f| f > 0) else {
                 return true;
             };
             let few = |pts: &[[f64; 2]], moved: &dyn Fn([f64; 2]) -> [f64; 2]| {
@@ -906,14 +907,18 @@ pub fn reach_angle_from(
                 && few(&state.root_points, &drag)
                 && few(&state.pushed_points, &drag)
         };
-        let here = plan_on(
-            &state.root_points,
-            &state.pushed_points,
-            &shapes.root,
-            &shapes.pushed,
-        );
         // (Not back onto a link whose last push stalled.)
-        if !stalled_last && here.is_some_and(|p| !safe(&state.pushed_points, &p)) {
+        let here = (params.view_fraction.is_some_and(|f| f > 0) && !stalled_last)
+            .then(|| {
+                plan_on(
+                    &state.root_points,
+                    &state.pushed_points,
+                    &shapes.root,
+                    &shapes.pushed,
+                )
+            })
+            .flatten();
+        if here.is_some_and(|p| !safe(&state.pushed_points, &p)) {
             let there = plan_on(
                 &state.pushed_points,
                 &state.root_points,
@@ -1264,7 +1269,10 @@ pub fn plan_joints(
 ) -> Result<Vec<JointPlan>, CliError> {
     let params = PlanParams::default();
     let mut plans = Vec::new();
-    for &(id, target) in targets {
+    for (k, &(id, target)) in targets.iter().enumerate() {
+        if targets[..k].iter().any(|&(other, _)| other == id) {
+            return Err(CliError::Input(format!("joint {id} is given two targets")));
+        }
         let joint = model
             .joints
             .iter()
@@ -1337,9 +1345,11 @@ pub struct JointOutcome {
     /// The true configuration once every joint's loop has run (a later joint's pushes may move
     /// an earlier one), in `outcome.unit`; `None` when it cannot be scored.
     pub final_true: Option<f64>,
-    /// Bodies the loop did not act on whose features were lost on the way (fewer than two
-    /// survived its frames): their positions after it are only predicted (moved with their side
-    /// of the joint), and a later joint's loop on them starts from that prediction.
+    /// Bodies the loop did not act on that could not be tracked through it (too few features
+    /// survived its frames, and too few were found again in one step from its first frame to its
+    /// last): their positions after it are the loop's prediction (moved with their side of the
+    /// joint; left where they were if not of this object), and a later joint's loop on them
+    /// starts from that.
     pub predicted_bodies: Vec<u32>,
 }
 
@@ -1363,13 +1373,21 @@ pub fn reach_joints(
     let mut image = last_frame.clone();
     let mut done = Vec::new();
     for plan in &order {
-        let outcome = if plan.kind == "revolute" {
-            let state = joint_state_in(model, &bodies, plan.joint)?;
-            reach_angle_from(scene, first_frame, state, plan.target.to_radians(), params)?
+        let (target, outcome) = if plan.kind == "revolute" {
+            let target = Target::Angle(plan.target.to_radians());
+            let run = joint_state_in(model, &bodies, plan.joint).and_then(|state| {
+                reach_angle_from(scene, first_frame, state, plan.target.to_radians(), params)
+            });
+            (target, run)
         } else {
-            let state = slide_state_in(model, &bodies, plan.joint)?;
-            reach_slide_from(scene, state, Some(plan.target), params)?
+            let target = Target::Slide(Some(plan.target));
+            let run = slide_state_in(model, &bodies, plan.joint)
+                .and_then(|state| reach_slide_from(scene, state, Some(plan.target), params));
+            (target, run)
         };
+        // A joint that cannot be acted on does not stop the others (the bodies stay where they
+        // were: it pushed nothing, or the scene says so in the next loop's tracking).
+        let outcome = outcome.unwrap_or_else(|e| TaskOutcome::failed(target, e.to_string()));
         let untouched: BodyPoints = bodies
             .now
             .iter()
@@ -1394,7 +1412,9 @@ pub fn reach_joints(
     Ok(done
         .into_iter()
         .map(|(plan, outcome, predicted_bodies)| {
-            let (a, b) = (&bodies.now[&plan.parent], &bodies.now[&plan.child]);
+            let no_points = Vec::new();
+            let at = |b: u32| bodies.now.get(&b).unwrap_or(&no_points);
+            let (a, b) = (at(plan.parent), at(plan.child));
             let final_true = true_joint(&truth, k, a, b).and_then(|(j, links)| {
                 if plan.kind == "revolute" {
                     true_angle(&truth, j, k).map(f64::to_degrees)
@@ -1424,23 +1444,33 @@ fn retrack(
     frames: &[RgbImage],
     bodies: &BodyPoints,
 ) -> Result<BodyPoints, CliError> {
-    let mut found = retrack_through(start, frames, bodies)?;
+    let mut found = retrack_through(start, frames, bodies, |_| 2)?;
     let lost: BodyPoints = bodies
         .iter()
         .filter(|(b, _)| !found.contains_key(b))
         .map(|(b, p)| (*b, p.clone()))
         .collect();
     if let Some(clear) = frames.last() {
-        found.extend(retrack_through(start, std::slice::from_ref(clear), &lost)?);
+        // One step spans the whole loop's motion: a wrong match is likelier than frame to frame,
+        // so half of the body's features must be found again (and three at least).
+        let half = |n: usize| n.div_ceil(2).max(3);
+        found.extend(retrack_through(
+            start,
+            std::slice::from_ref(clear),
+            &lost,
+            half,
+        )?);
     }
     Ok(found)
 }
 
-/// [`retrack`] through all of `frames`, without the second attempt.
+/// [`retrack`] through all of `frames`, without the second attempt: a body counts when at least
+/// `least(seeded)` of its `seeded` features in view survive.
 fn retrack_through(
     start: &RgbImage,
     frames: &[RgbImage],
     bodies: &BodyPoints,
+    least: impl Fn(usize) -> usize,
 ) -> Result<BodyPoints, CliError> {
     let seeds: Vec<(u32, [f64; 2])> = bodies
         .iter()
@@ -1463,6 +1493,10 @@ fn retrack_through(
     for f in frames {
         tracker.step(&gray(f)).map_err(CliError::input)?;
     }
+    let mut seeded: std::collections::BTreeMap<u32, usize> = Default::default();
+    for (b, _) in &seeds {
+        *seeded.entry(*b).or_insert(0) += 1;
+    }
     let mut pairs: std::collections::BTreeMap<u32, Tracked> = Default::default();
     for (id, q) in tracker.alive() {
         let (b, p) = seeds[id as usize];
@@ -1472,7 +1506,7 @@ fn retrack_through(
     }
     Ok(pairs
         .into_iter()
-        .filter(|(_, (from, _))| from.len() >= 2)
+        .filter(|(b, (from, _))| from.len() >= least(seeded[b]).max(2))
         .filter_map(|(b, (from, to))| {
             let m = robust_rigid_fit(&from, &to)?;
             Some((b, bodies[&b].iter().map(|p| m.apply(*p)).collect()))

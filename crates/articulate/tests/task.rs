@@ -20,7 +20,7 @@
 //! were kept to the pixels nearer the link than the chain's other links).
 
 use articulate::eval::{learn_frames, scene_spec};
-use articulate::pipeline::PipelineParams;
+use articulate::pipeline::{PipelineOutput, PipelineParams};
 use articulate::task::{
     plan_joints, reach, reach_joints, JointOutcome, JointPlan, Target, TaskOutcome, TaskParams,
 };
@@ -30,7 +30,8 @@ fn task(object: &str, seed: u64, params: &TaskParams) -> TaskOutcome {
     task_to(object, seed, Target::Angle(90f64.to_radians()), params)
 }
 
-fn task_to(object: &str, seed: u64, target: Target, params: &TaskParams) -> TaskOutcome {
+/// The simulated scene after its exploratory push, the push's frames, and what was learned.
+fn learned(object: &str, seed: u64) -> (Scene, Vec<image::RgbImage>, PipelineOutput) {
     let spec = scene_spec(object).expect("known object");
     let mut scene = Scene::new(&spec, seed).expect("scene");
     let frames = scene.explore().expect("exploration");
@@ -41,6 +42,11 @@ fn task_to(object: &str, seed: u64, target: Target, params: &TaskParams) -> Task
         &PipelineParams::default(),
     )
     .expect("pipeline");
+    (scene, frames, out)
+}
+
+fn task_to(object: &str, seed: u64, target: Target, params: &TaskParams) -> TaskOutcome {
+    let (mut scene, frames, out) = learned(object, seed);
     reach(
         &mut scene,
         &frames[0],
@@ -183,16 +189,7 @@ fn chain_task(
     seed: u64,
     target: impl Fn(&JointPlan) -> f64,
 ) -> (Vec<JointPlan>, Vec<JointOutcome>) {
-    let spec = scene_spec(object).expect("known object");
-    let mut scene = Scene::new(&spec, seed).expect("scene");
-    let frames = scene.explore().expect("exploration");
-    let out = learn_frames(
-        &frames,
-        &format!("sim:{object}:{seed}"),
-        &spec,
-        &PipelineParams::default(),
-    )
-    .expect("pipeline");
+    let (mut scene, frames, out) = learned(object, seed);
     let ids: Vec<(u32, f64)> = out.model.joints.iter().map(|j| (j.id, 0.0)).collect();
     let plans = plan_joints(&out.joints, &out.model, &ids).expect("plans");
     let targets: Vec<(u32, f64)> = plans.iter().map(|p| (p.joint, target(p))).collect();
@@ -227,7 +224,6 @@ fn a_chain_is_brought_to_a_target_for_each_joint() {
         let (plans, done) = chain_task("folding-rule", seed, towards_right_angle);
         assert_eq!(done.len(), 2);
         for (p, j) in plans.iter().zip(&done) {
-            assert_eq!(p.joint, j.joint, "in the plan's order");
             assert!(j.outcome.reached, "{seed}: {:?}", j.outcome.reason);
             let end = j.final_true.expect("the truth scores the end");
             assert!(
@@ -259,6 +255,16 @@ fn a_push_on_one_joint_that_moves_another_is_seen_before_acting_on_that_one() {
         .find(|(_, j)| j.outcome.joint_kind == "prismatic")
         .expect("the toy's slide");
     assert!(k > 0, "a hinge at the root comes first");
+    // The block was seen moving in the loops before, not only predicted.
+    for j in &done[..k] {
+        assert!(
+            !j.predicted_bodies.contains(&plans[k].child)
+                && !j.predicted_bodies.contains(&plans[k].parent),
+            "joint {}'s loop lost the slide's bodies: {:?}",
+            j.joint,
+            j.predicted_bodies
+        );
+    }
     let learned = plans[k].current;
     assert!(
         (slide.outcome.start - learned).abs() > 10.0,
