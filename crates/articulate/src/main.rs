@@ -62,6 +62,13 @@ enum Command {
         /// the joint nearest the object's root first (see `articulate plan --target`).
         #[arg(long = "target", value_name = "JOINT=VALUE", value_parser = parse_joint_target, conflicts_with_all = ["angle", "slide"])]
         targets: Vec<(u32, f64)>,
+        /// A target turn for a revolute joint of the learned model: its id, and the child's
+        /// rotation relative to its parent since the recording's first frame, degrees (the model's
+        /// joint variable; `lower`/`upper` are the range observed). Measured on the bodies'
+        /// features, so it holds for a base whose visible area does not stand for it; with
+        /// `--target`, repeatable.
+        #[arg(long = "turn", value_name = "JOINT=DEG", value_parser = parse_joint_target, conflicts_with_all = ["angle", "slide"])]
+        turns: Vec<(u32, f64)>,
         /// Print one JSON object on stdout (what was simulated, learned and done; timings; output
         /// paths) instead of the human summary.
         #[arg(long)]
@@ -508,6 +515,7 @@ fn demo(
     seed: u64,
     task_target: eval::EvalTask,
     joint_targets: &[(u32, f64)],
+    turns: &[(u32, f64)],
     json_summary: bool,
     verbosity: &cli::Verbosity,
 ) -> Result<(), CliError> {
@@ -582,16 +590,38 @@ fn demo(
         },
     )?;
     // The task: one joint, or each of `joint_targets` in turn.
-    let mut chain = if joint_targets.is_empty() {
+    let mut chain = if joint_targets.is_empty() && turns.is_empty() {
         Vec::new()
     } else {
+        // `--target`: the angle between the links of a revolute joint, a prismatic one's slide.
+        let prismatic = |id: u32| {
+            out.model
+                .joints
+                .iter()
+                .any(|j| j.id == id && j.kind == articulate_joints::JointKind::Prismatic)
+        };
+        let targets: Vec<(u32, task::Target)> = joint_targets
+            .iter()
+            .map(|&(id, v)| {
+                if prismatic(id) {
+                    (id, task::Target::Slide(Some(v)))
+                } else {
+                    (id, task::Target::Angle(v.to_radians()))
+                }
+            })
+            .chain(
+                turns
+                    .iter()
+                    .map(|&(id, v)| (id, task::Target::Turn(v.to_radians()))),
+            )
+            .collect();
         task::reach_joints(
             &mut scene,
             &recording.frames[0],
             &recording.frames[last],
             &out.joints,
             &out.model,
-            joint_targets,
+            &targets,
             &task::TaskParams::default(),
         )?
     };
@@ -683,8 +713,9 @@ fn demo(
         return print_json(&v);
     }
     let line = |o: &task::TaskOutcome, true_end: Option<f64>, when: &str| {
-        let (unit, what) = match o.joint_kind {
-            "prismatic" => (" px", "slide of the prismatic joint"),
+        let (unit, what) = match o.measure {
+            "slide" => (" px", "slide of the prismatic joint"),
+            "turn" => ("°", "turn of the joint"),
             _ => ("°", "angle between the links"),
         };
         let truth_txt = true_end.map_or("unknown".into(), |d| format!("{d:.1}{unit}"));
@@ -724,6 +755,7 @@ fn run(args: Args) -> Result<(), CliError> {
             angle,
             slide,
             targets,
+            turns,
             json,
         } => demo(
             &out,
@@ -734,6 +766,7 @@ fn run(args: Args) -> Result<(), CliError> {
                 slide_px: slide,
             },
             &targets,
+            &turns,
             json,
             &verbosity,
         ),

@@ -11,8 +11,8 @@
 //! tolerance, or reports why it cannot go on.
 
 use articulate_plan::{
-    centroid, link_angle, plan_revolute, plan_revolute_shaped, rigid_fit, rotate_about, PlanParams,
-    Push, Rigid2,
+    centroid, link_angle, plan_revolute, plan_revolute_shaped, plan_turn, rigid_fit, rotate_about,
+    PlanParams, Push, Rigid2,
 };
 use articulate_sim::{GroundTruth, Scene};
 use articulate_track::{GrayImage, Tracker, TrackerParams};
@@ -89,21 +89,36 @@ pub enum Target {
     /// recording, pixels (the model's joint value, whose observed range is the joint's
     /// `lower..upper`). `None`: the middle of that observed range.
     Slide(Option<f64>),
+    /// The turn of a revolute joint: its child's rotation relative to its parent since the first
+    /// frame of the learned recording, radians (the model's joint variable, whose observed range
+    /// is the joint's `lower..upper`). Measured on the bodies' features alone, so it also holds
+    /// for a link whose visible area does not stand for it (a base).
+    Turn(f64),
 }
 
 impl Target {
     /// `"revolute"` or `"prismatic"`: the kind of joint the target is for.
     pub fn joint_kind(&self) -> &'static str {
         match self {
-            Target::Angle(_) => "revolute",
+            Target::Angle(_) | Target::Turn(_) => "revolute",
             Target::Slide(_) => "prismatic",
+        }
+    }
+
+    /// What the figures measure: `"angle"` (between the links), `"turn"` (of the joint) or
+    /// `"slide"`.
+    pub fn measure(&self) -> &'static str {
+        match self {
+            Target::Angle(_) => "angle",
+            Target::Turn(_) => "turn",
+            Target::Slide(_) => "slide",
         }
     }
 
     /// The unit of the outcome's figures: `"deg"` or `"px"`.
     pub fn unit(&self) -> &'static str {
         match self {
-            Target::Angle(_) => "deg",
+            Target::Angle(_) | Target::Turn(_) => "deg",
             Target::Slide(_) => "px",
         }
     }
@@ -118,6 +133,9 @@ pub struct TaskOutcome {
     pub joint_kind: &'static str,
     /// `"deg"` or `"px"`.
     pub unit: &'static str,
+    /// What the configuration is: `"angle"` between the links, the joint's `"turn"` since the
+    /// first frame, or its `"slide"` ([`Target::measure`]).
+    pub measure: &'static str,
     /// Target configuration.
     pub target: f64,
     /// Configuration measured by the robot at the end.
@@ -208,12 +226,13 @@ impl TaskOutcome {
     /// A task that could not start.
     pub fn failed(target: Target, reason: String) -> Self {
         let value = match target {
-            Target::Angle(a) => a.to_degrees(),
+            Target::Angle(a) | Target::Turn(a) => a.to_degrees(),
             Target::Slide(d) => d.unwrap_or(f64::NAN),
         };
         TaskOutcome {
             joint_kind: target.joint_kind(),
             unit: target.unit(),
+            measure: target.measure(),
             target: value,
             measured: f64::NAN,
             true_value: None,
@@ -630,6 +649,10 @@ pub fn reach(
 ) -> Result<TaskOutcome, CliError> {
     match target {
         Target::Angle(a) => reach_angle(scene, first_frame, joints, model, a, params),
+        Target::Turn(t) => {
+            let state = joint_state(joints, model)?;
+            reach_turn_from(scene, first_frame, state, t, params)
+        }
         Target::Slide(d) => reach_slide(scene, joints, model, d, params),
     }
 }
@@ -849,10 +872,69 @@ pub fn reach_angle(
 pub fn reach_angle_from(
     scene: &mut Scene,
     first_frame: &RgbImage,
-    mut state: JointState,
+    state: JointState,
     target_rad: f64,
     params: &TaskParams,
 ) -> Result<TaskOutcome, CliError> {
+    reach_revolute(scene, first_frame, state, target_rad, false, params)
+}
+
+/// The closed loop on a revolute joint's turn (see [`Target::Turn`]): as [`reach_angle_from`],
+/// the configuration measured on the bodies' features (the pushed body's rotation since the first
+/// frame less the held one's) instead of the angle between the links' areas.
+pub fn reach_turn_from(
+    scene: &mut Scene,
+    first_frame: &RgbImage,
+    state: JointState,
+    target_rad: f64,
+    params: &TaskParams,
+) -> Result<TaskOutcome, CliError> {
+    reach_revolute(scene, first_frame, state, target_rad, true, params)
+}
+
+/// The joint's turn (child relative to parent since the first frame, radians): `swapped` says
+/// the root side holds the model's child.
+fn joint_turn(state: &JointState, swapped: bool) -> Result<f64, CliError> {
+    let fit = |first: &[[f64; 2]], now: &[[f64; 2]]| {
+        robust_rigid_fit(first, now)
+            .map(|m| m.theta)
+            .ok_or_else(|| {
+                CliError::Input("a link has too few features to measure its turn".into())
+            })
+    };
+    let rel = fit(&state.pushed_points_first, &state.pushed_points)?
+        - fit(&state.root_points_first, &state.root_points)?;
+    let rel = wrap_angle(rel);
+    Ok(if swapped { -rel } else { rel })
+}
+
+/// `a` in `(-π, π]`.
+fn wrap_angle(a: f64) -> f64 {
+    let t = std::f64::consts::TAU;
+    let r = a.rem_euclid(t);
+    if r > std::f64::consts::PI {
+        r - t
+    } else {
+        r
+    }
+}
+
+/// The revolute loop; `turn` chooses the configuration (see [`reach_turn_from`]).
+fn reach_revolute(
+    scene: &mut Scene,
+    first_frame: &RgbImage,
+    mut state: JointState,
+    target_rad: f64,
+    turn: bool,
+    params: &TaskParams,
+) -> Result<TaskOutcome, CliError> {
+    let configuration = |state: &JointState, shapes: &LinkShapes, swapped: bool| {
+        if turn {
+            joint_turn(state, swapped)
+        } else {
+            link_angle(&shapes.root, &shapes.pushed, state.pivot).map_err(CliError::input)
+        }
+    };
     let mut pushes = Vec::new();
     let mut open_loop_pushes = 0u32;
     let mut reason = None;
@@ -865,7 +947,7 @@ pub fn reach_angle_from(
     let area = params.area.as_ref();
     let mut memory = AreaMemory::default();
     let mut shapes = link_shapes(first_frame, &last_frame, &state, area, &mut memory);
-    let start = link_angle(&shapes.root, &shapes.pushed, state.pivot).map_err(CliError::input)?;
+    let start = configuration(&state, &shapes, false)?;
     let mut reached = false;
     // Whether the roles of the two links are exchanged (after a push that did not turn the joint).
     let mut swapped = false;
@@ -876,19 +958,33 @@ pub fn reach_angle_from(
         // turning the pushed link out, or, when the link does not turn (a stall: its joint or the
         // object's friction holds it), by dragging the whole object along. Push the other link
         // when its push is safe and this one's is not.
-        let plan_on =
-            |a: &[[f64; 2]], b: &[[f64; 2]], a_shape: &[[f64; 2]], b_shape: &[[f64; 2]]| {
-                plan_revolute_shaped(
+        // (The turn grows with the model's child's rotation and against its parent's.)
+        let current_turn = if turn {
+            Some(joint_turn(&state, swapped)?)
+        } else {
+            None
+        };
+        let pivot = state.pivot;
+        let plan_on = |a: &[[f64; 2]],
+                       b: &[[f64; 2]],
+                       a_shape: &[[f64; 2]],
+                       b_shape: &[[f64; 2]],
+                       b_is_child: bool| {
+            match current_turn {
+                Some(current) => plan_turn(
                     a,
                     b,
-                    a_shape,
-                    b_shape,
-                    state.pivot,
+                    pivot,
+                    current,
                     target_rad,
+                    if b_is_child { 1.0 } else { -1.0 },
                     &params.plan,
-                )
-                .ok()
-            };
+                ),
+                None => {
+                    plan_revolute_shaped(a, b, a_shape, b_shape, pivot, target_rad, &params.plan)
+                }
+            }
+        };
         let safe = |b: &[[f64; 2]], push: &Push| {
             let Some(fraction) = params.view_fraction.filter(|&f| f > 0) else {
                 return true;
@@ -915,7 +1011,9 @@ pub fn reach_angle_from(
                     &state.pushed_points,
                     &shapes.root,
                     &shapes.pushed,
+                    !swapped,
                 )
+                .ok()
             })
             .flatten();
         if here.is_some_and(|p| !safe(&state.pushed_points, &p)) {
@@ -924,7 +1022,9 @@ pub fn reach_angle_from(
                 &state.root_points,
                 &shapes.pushed,
                 &shapes.root,
-            );
+                swapped,
+            )
+            .ok();
             if there.is_some_and(|p| safe(&state.root_points, &p)) {
                 state.swap_roles();
                 std::mem::swap(&mut memory.root, &mut memory.pushed);
@@ -933,14 +1033,12 @@ pub fn reach_angle_from(
             }
         }
         let plan = |pushed: &[[f64; 2]]| {
-            plan_revolute_shaped(
+            plan_on(
                 &state.root_points,
                 pushed,
                 &shapes.root,
                 &shapes.pushed,
-                state.pivot,
-                target_rad,
-                &params.plan,
+                !swapped,
             )
         };
         let push = match plan(&state.pushed_points) {
@@ -1062,8 +1160,7 @@ pub fn reach_angle_from(
             break;
         }
     }
-    let measured =
-        link_angle(&shapes.root, &shapes.pushed, state.pivot).map_err(CliError::input)?;
+    let measured = configuration(&state, &shapes, swapped)?;
     if !reached && reason.is_none() {
         // The last push may have arrived.
         reached = (target_rad - measured).abs() <= params.tolerance_rad;
@@ -1080,17 +1177,28 @@ pub fn reach_angle_from(
     let joint = true_joint(&truth, k, &state.root_points, &state.pushed_points);
     // The true angle: the same definition (principal axes about the pivot) on the links' whole
     // area; and the joint value (0 = closed for the simulator's tools).
-    let true_deg = joint
-        .map(|(j, _)| j)
-        .and_then(|j| true_angle(&truth, j, k))
-        .map(f64::to_degrees);
+    let true_deg = if turn {
+        joint
+            .and_then(|(_, [la, lb])| true_turn(&truth, [la, lb], k))
+            .map(|t| if swapped { -t } else { t }.to_degrees())
+    } else {
+        joint
+            .map(|(j, _)| j)
+            .and_then(|j| true_angle(&truth, j, k))
+            .map(f64::to_degrees)
+    };
     let joint_value_deg = joint
         .and_then(|(j, _)| truth.joints[j].values.get(k))
         .map(|v| v.to_degrees());
-    let target = Target::Angle(target_rad);
+    let target = if turn {
+        Target::Turn(target_rad)
+    } else {
+        Target::Angle(target_rad)
+    };
     Ok(TaskOutcome {
         joint_kind: target.joint_kind(),
         unit: target.unit(),
+        measure: target.measure(),
         target: target_rad.to_degrees(),
         measured: measured.to_degrees(),
         true_value: true_deg,
@@ -1106,6 +1214,16 @@ pub fn reach_angle_from(
         frames: frames_all,
         bodies_now: state.bodies_now(),
     })
+}
+
+/// The true turn of link `links[1]` relative to `links[0]` from the first frame to `frame`
+/// (radians, image frame), the same definition the robot measures on the bodies' features.
+pub fn true_turn(truth: &GroundTruth, links: [usize; 2], frame: usize) -> Option<f64> {
+    let turn = |l: usize| {
+        let poses = &truth.links.get(l)?.poses;
+        Some(poses.get(frame)?.theta - poses.first()?.theta)
+    };
+    Some(wrap_angle(turn(links[1])? - turn(links[0])?))
 }
 
 /// The true joint between the links under two bodies' features in `frame`, and the truth's
@@ -1354,36 +1472,47 @@ pub struct JointOutcome {
 }
 
 /// Bring several joints of a learned object to their targets in closed loop, one joint after the
-/// other in the order of [`plan_joints`] (root first; targets as there: degrees for a revolute
-/// joint, pixels of slide for a prismatic one). Each joint's loop starts where the previous ones
-/// left the bodies: the two it acted on as it measured them ([`TaskOutcome::bodies_now`]), the
-/// others tracked through its frames (a push may move more than its joint). A joint whose loop
-/// stops short does not stop the others. `first_frame` and `last_frame` are the learned scene's.
+/// other, the joint nearest the object's root first (as [`plan_joints`] lists them); each target
+/// is a [`Target`] of the joint's kind (`Slide(None)`: the middle of the observed range). Each
+/// joint's loop starts where the previous ones left the bodies: the two it acted on as it
+/// measured them ([`TaskOutcome::bodies_now`]), the others tracked through its frames (a push may
+/// move more than its joint). A joint whose loop stops short, or cannot start (a target of the
+/// other kind), does not stop the others. `first_frame` and `last_frame` are the learned scene's.
 pub fn reach_joints(
     scene: &mut Scene,
     first_frame: &RgbImage,
     last_frame: &RgbImage,
     joints: &JointSet,
     model: &Model,
-    targets: &[(u32, f64)],
+    targets: &[(u32, Target)],
     params: &TaskParams,
 ) -> Result<Vec<JointOutcome>, CliError> {
-    let order = plan_joints(joints, model, targets)?;
+    let mut order = Vec::new();
+    for (k, &(id, target)) in targets.iter().enumerate() {
+        if targets[..k].iter().any(|&(other, _)| other == id) {
+            return Err(CliError::Input(format!("joint {id} is given two targets")));
+        }
+        let joint = model
+            .joints
+            .iter()
+            .find(|j| j.id == id)
+            .ok_or_else(|| CliError::Input(format!("the model has no joint {id}")))?;
+        check_bodies_exist(joints, id, [joint.parent, joint.child])?;
+        order.push((depth_of(model, joint.parent), joint, target));
+    }
+    order.sort_by_key(|(depth, j, _)| (*depth, j.id));
     let mut bodies = Bodies::learned(joints, model);
     let mut image = last_frame.clone();
     let mut done = Vec::new();
-    for plan in &order {
-        let (target, outcome) = if plan.kind == "revolute" {
-            let target = Target::Angle(plan.target.to_radians());
-            let run = joint_state_in(model, &bodies, plan.joint).and_then(|state| {
-                reach_angle_from(scene, first_frame, state, plan.target.to_radians(), params)
-            });
-            (target, run)
-        } else {
-            let target = Target::Slide(Some(plan.target));
-            let run = slide_state_in(model, &bodies, plan.joint)
-                .and_then(|state| reach_slide_from(scene, state, Some(plan.target), params));
-            (target, run)
+    for &(_, joint, target) in &order {
+        let id = joint.id;
+        let outcome = match target {
+            Target::Angle(a) => joint_state_in(model, &bodies, id)
+                .and_then(|state| reach_angle_from(scene, first_frame, state, a, params)),
+            Target::Turn(t) => joint_state_in(model, &bodies, id)
+                .and_then(|state| reach_turn_from(scene, first_frame, state, t, params)),
+            Target::Slide(d) => slide_state_in(model, &bodies, id)
+                .and_then(|state| reach_slide_from(scene, state, d, params)),
         };
         // A joint that cannot be acted on does not stop the others (the bodies stay where they
         // were: it pushed nothing, or the scene says so in the next loop's tracking).
@@ -1391,7 +1520,7 @@ pub fn reach_joints(
         let untouched: BodyPoints = bodies
             .now
             .iter()
-            .filter(|(b, _)| **b != plan.parent && **b != plan.child)
+            .filter(|(b, _)| **b != joint.parent && **b != joint.child)
             .map(|(b, p)| (*b, p.clone()))
             .collect();
         bodies.now.extend(outcome.bodies_now.clone());
@@ -1405,28 +1534,28 @@ pub fn reach_joints(
         if let Some(f) = outcome.frames.last() {
             image = f.clone();
         }
-        done.push((plan, outcome, predicted));
+        done.push((joint, target, outcome, predicted));
     }
     let truth = scene.truth();
     let k = truth.frame_count - 1;
     Ok(done
         .into_iter()
-        .map(|(plan, outcome, predicted_bodies)| {
+        .map(|(joint, target, outcome, predicted_bodies)| {
             let no_points = Vec::new();
             let at = |b: u32| bodies.now.get(&b).unwrap_or(&no_points);
-            let (a, b) = (at(plan.parent), at(plan.child));
-            let final_true = true_joint(&truth, k, a, b).and_then(|(j, links)| {
-                if plan.kind == "revolute" {
-                    true_angle(&truth, j, k).map(f64::to_degrees)
-                } else {
-                    let axis = slide_state_in(model, &bodies, plan.joint).ok()?.axis_first;
+            let (a, b) = (at(joint.parent), at(joint.child));
+            let final_true = true_joint(&truth, k, a, b).and_then(|(j, links)| match target {
+                Target::Angle(_) => true_angle(&truth, j, k).map(f64::to_degrees),
+                Target::Turn(_) => true_turn(&truth, links, k).map(f64::to_degrees),
+                Target::Slide(_) => {
+                    let axis = slide_state_in(model, &bodies, joint.id).ok()?.axis_first;
                     (truth.joints[j].kind == articulate_sim::JointKind::Prismatic)
                         .then(|| true_slide(&truth, links, k, axis))
                         .flatten()
                 }
             });
             JointOutcome {
-                joint: plan.joint,
+                joint: joint.id,
                 outcome,
                 final_true,
                 predicted_bodies,
@@ -1770,6 +1899,7 @@ pub fn reach_slide_from(
     Ok(TaskOutcome {
         joint_kind: t.joint_kind(),
         unit: t.unit(),
+        measure: t.measure(),
         target,
         measured,
         true_value,

@@ -278,7 +278,6 @@ pub fn plan_revolute_shaped(
         });
     }
     let current = link_angle(a_shape, b_shape, pivot)?;
-    let displacement = target - current;
     // Which way of rotating b opens the angle? Try a small rotation and see.
     let eps = 1e-3;
     let turned: Vec<[f64; 2]> = b_shape
@@ -286,9 +285,38 @@ pub fn plan_revolute_shaped(
         .map(|&p| rotate_about(p, pivot, eps))
         .collect();
     let opens = link_angle(a_shape, &turned, pivot)? > current;
+    plan_turn(
+        a,
+        b,
+        pivot,
+        current,
+        target,
+        if opens { 1.0 } else { -1.0 },
+        params,
+    )
+}
+
+/// Plan a push on link `b` about `pivot` that takes a configuration of the joint from `current`
+/// to `target` (radians), where the configuration grows by `sign` (±1) times `b`'s rotation in
+/// the image (x towards y): the joint's own variable (the child's turn relative to its parent)
+/// grows with the child's rotation (`sign` 1) and against the parent's (-1). `a` is the held
+/// link; the contact is chosen as in [`plan_revolute_shaped`].
+pub fn plan_turn(
+    a: &[[f64; 2]],
+    b: &[[f64; 2]],
+    pivot: [f64; 2],
+    current: f64,
+    target: f64,
+    sign: f64,
+    params: &PlanParams,
+) -> Result<Push, PlanError> {
+    if !target.is_finite() || !current.is_finite() || !sign.is_finite() || sign == 0.0 {
+        return Err(PlanError::NonFinite("target, current or sign"));
+    }
+    let displacement = target - current;
     let step = displacement.clamp(-params.max_step_rad, params.max_step_rad);
     // Rotation of b in image coordinates (positive = x towards y).
-    let rotation = if opens { step } else { -step };
+    let rotation = sign.signum() * step;
     let axis = link_axis(b, pivot)?;
     // Candidate contacts: on either side of the pivot where the link extends (scissors, pliers),
     // at `lever_fraction` of its reach on that side; each is the feature of b nearest that point,
