@@ -294,7 +294,7 @@ fn a_base_and_its_arms_are_brought_to_target_turns() {
     // part, and ends 30-40° off (docs/results.md). A target turn (the child's rotation relative to
     // its parent since the first frame, the model's joint variable) is measured on the features:
     // each hinge to the middle of its observed range, the slide to the middle of its own. (Seed 4
-    // ends its end hinge 5° off after the slide's loop, 0.9° when alone: not looked into.)
+    // ends its block hinge 5° off after the slide's loop, 0.9° when alone: docs/results.md.)
     let seed = 1;
     let (mut scene, frames, out) = learned("toy", seed);
     let targets: Vec<(u32, Target)> = out
