@@ -1387,15 +1387,9 @@ pub fn plan_joints(
 ) -> Result<Vec<JointPlan>, CliError> {
     let params = PlanParams::default();
     let mut plans = Vec::new();
+    let ids: Vec<u32> = targets.iter().map(|t| t.0).collect();
     for (k, &(id, target)) in targets.iter().enumerate() {
-        if targets[..k].iter().any(|&(other, _)| other == id) {
-            return Err(CliError::Input(format!("joint {id} is given two targets")));
-        }
-        let joint = model
-            .joints
-            .iter()
-            .find(|j| j.id == id)
-            .ok_or_else(|| CliError::Input(format!("the model has no joint {id}")))?;
+        let joint = targeted_joint(model, &ids, k)?;
         let depth = depth_of(model, joint.parent);
         let plan = if joint.kind == articulate_joints::JointKind::Revolute {
             let s = joint_state_of(joints, model, id)?;
@@ -1488,15 +1482,9 @@ pub fn reach_joints(
     params: &TaskParams,
 ) -> Result<Vec<JointOutcome>, CliError> {
     let mut order = Vec::new();
+    let ids: Vec<u32> = targets.iter().map(|t| t.0).collect();
     for (k, &(id, target)) in targets.iter().enumerate() {
-        if targets[..k].iter().any(|&(other, _)| other == id) {
-            return Err(CliError::Input(format!("joint {id} is given two targets")));
-        }
-        let joint = model
-            .joints
-            .iter()
-            .find(|j| j.id == id)
-            .ok_or_else(|| CliError::Input(format!("the model has no joint {id}")))?;
+        let joint = targeted_joint(model, &ids, k)?;
         check_bodies_exist(joints, id, [joint.parent, joint.child])?;
         order.push((depth_of(model, joint.parent), joint, target));
     }
@@ -1641,6 +1629,24 @@ fn retrack_through(
             Some((b, bodies[&b].iter().map(|p| m.apply(*p)).collect()))
         })
         .collect())
+}
+
+/// The model's joint `ids[k]` of a list of targets: an error if the model has none, or if an
+/// earlier target names it too.
+fn targeted_joint<'m>(
+    model: &'m Model,
+    ids: &[u32],
+    k: usize,
+) -> Result<&'m articulate_model::ModelJoint, CliError> {
+    let id = ids[k];
+    if ids[..k].contains(&id) {
+        return Err(CliError::Input(format!("joint {id} is given two targets")));
+    }
+    model
+        .joints
+        .iter()
+        .find(|j| j.id == id)
+        .ok_or_else(|| CliError::Input(format!("the model has no joint {id}")))
 }
 
 /// Joints from the object's root to `body` along the model's tree.
