@@ -509,13 +509,20 @@ fn path_json(p: Option<&Path>) -> serde_json::Value {
     p.map_or(serde_json::Value::Null, |p| json!(p.display().to_string()))
 }
 
+/// `articulate demo --target` and `--turn`: `(joint id, value)` each.
+struct JointTargets<'a> {
+    /// Degrees between the links of a revolute joint, pixels of a prismatic one's slide.
+    angles_or_slides: &'a [(u32, f64)],
+    /// Degrees of a revolute joint's turn.
+    turns: &'a [(u32, f64)],
+}
+
 fn demo(
     out_dir: &Path,
     object: &str,
     seed: u64,
     task_target: eval::EvalTask,
-    joint_targets: &[(u32, f64)],
-    turns: &[(u32, f64)],
+    joint_targets: &JointTargets,
     json_summary: bool,
     verbosity: &cli::Verbosity,
 ) -> Result<(), CliError> {
@@ -590,25 +597,16 @@ fn demo(
         },
     )?;
     // The task: one joint, or each of `joint_targets` in turn.
-    let mut chain = if joint_targets.is_empty() && turns.is_empty() {
+    let JointTargets {
+        angles_or_slides,
+        turns,
+    } = joint_targets;
+    let mut chain = if angles_or_slides.is_empty() && turns.is_empty() {
         Vec::new()
     } else {
-        // `--target`: the angle between the links of a revolute joint, a prismatic one's slide.
-        let prismatic = |id: u32| {
-            out.model
-                .joints
-                .iter()
-                .any(|j| j.id == id && j.kind == articulate_joints::JointKind::Prismatic)
-        };
-        let targets: Vec<(u32, task::Target)> = joint_targets
+        let targets: Vec<(u32, task::Target)> = angles_or_slides
             .iter()
-            .map(|&(id, v)| {
-                if prismatic(id) {
-                    (id, task::Target::Slide(Some(v)))
-                } else {
-                    (id, task::Target::Angle(v.to_radians()))
-                }
-            })
+            .map(|&(id, v)| (id, task::joint_target(&out.model, id, v)))
             .chain(
                 turns
                     .iter()
@@ -765,8 +763,10 @@ fn run(args: Args) -> Result<(), CliError> {
                 angle_rad: angle.to_radians(),
                 slide_px: slide,
             },
-            &targets,
-            &turns,
+            &JointTargets {
+                angles_or_slides: &targets,
+                turns: &turns,
+            },
             json,
             &verbosity,
         ),

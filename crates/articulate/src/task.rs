@@ -205,7 +205,8 @@ impl Bodies {
         out
     }
 
-    fn of(&self, body: u32) -> Result<(Vec<[f64; 2]>, Vec<[f64; 2]>), CliError> {
+    /// Body `body`'s features in the first frame and now.
+    fn of(&self, body: u32) -> Result<Tracked, CliError> {
         match (self.first.get(&body), self.now.get(&body)) {
             (Some(f), Some(n)) => Ok((f.clone(), n.clone())),
             _ => Err(CliError::Input(format!(
@@ -381,6 +382,11 @@ pub struct AreaMemory {
 pub const AREA_CELL_PX: f64 = 2.0;
 
 impl AreaMemory {
+    /// Exchange the two links' roles (see [`JointState::swap_roles`]).
+    fn swap(&mut self) {
+        std::mem::swap(&mut self.root, &mut self.pushed);
+    }
+
     /// Add the pixels `area` of `now`, mapped to the first frame by `now_from_first`'s inverse.
     fn add(
         cells: &mut std::collections::BTreeMap<(i32, i32), u32>,
@@ -543,12 +549,25 @@ pub fn joint_state_of(joints: &JointSet, model: &Model, id: u32) -> Result<Joint
     joint_state_in(model, &Bodies::learned(joints, model), id)
 }
 
-fn revolute_joint(model: &Model, id: u32) -> Result<&articulate_model::ModelJoint, CliError> {
+/// The model's joint `id` if it is of `kind`.
+fn joint_of_kind(
+    model: &Model,
+    id: u32,
+    kind: articulate_joints::JointKind,
+) -> Result<&articulate_model::ModelJoint, CliError> {
+    let name = match kind {
+        articulate_joints::JointKind::Revolute => "revolute",
+        _ => "prismatic",
+    };
     model
         .joints
         .iter()
-        .find(|j| j.id == id && j.kind == articulate_joints::JointKind::Revolute)
-        .ok_or_else(|| CliError::Input(format!("the model has no revolute joint {id}")))
+        .find(|j| j.id == id && j.kind == kind)
+        .ok_or_else(|| CliError::Input(format!("the model has no {name} joint {id}")))
+}
+
+fn revolute_joint(model: &Model, id: u32) -> Result<&articulate_model::ModelJoint, CliError> {
+    joint_of_kind(model, id, articulate_joints::JointKind::Revolute)
 }
 
 /// The state of the model's revolute joint `id` with the bodies where `bodies` has them, its
@@ -713,7 +732,8 @@ fn push_on_a_link(
 
 const NO_CONTACT: &str = "the planned contact point is not on a link";
 
-/// Before-and-after positions of the features of one body still tracked after a push.
+/// Before-and-after positions of the features of one body (still tracked after a push, or in
+/// the first frame and now).
 type Tracked = (Vec<[f64; 2]>, Vec<[f64; 2]>);
 
 /// Track the features of two bodies from `last_frame` through `frames`. Points out of view are not
@@ -729,34 +749,18 @@ fn track_bodies(
     b: &[[f64; 2]],
     rescue: bool,
 ) -> Result<(Tracked, Tracked, u32), CliError> {
-    let track_params = TrackerParams {
-        redetect: false,
-        ..TrackerParams::default()
-    };
     let all: Vec<[f64; 2]> = a.iter().chain(b).copied().collect();
-    let track = |seeds: &[usize],
-                 frames: &[&RgbImage]|
-     -> Result<Vec<(usize, [f32; 2])>, CliError> {
-        let (seeded, starts): (Vec<usize>, Vec<[f32; 2]>) = seeds
-            .iter()
-            .filter(|&&i| in_view(all[i], last_frame))
-            .map(|&i| (i, [all[i][0] as f32, all[i][1] as f32]))
-            .unzip();
-        if starts.is_empty() {
-            return Ok(Vec::new());
-        }
-        let mut tracker = Tracker::with_points(track_params.clone(), &gray(last_frame), &starts)
-            .map_err(CliError::input)?;
-        for f in frames {
-            tracker.step(&gray(f)).map_err(CliError::input)?;
-        }
-        Ok(tracker
-            .alive()
-            .map(|(id, p)| (seeded[id as usize], p))
-            .collect())
+    let track = |seeds: &[usize], frames: &[&RgbImage]| {
+        let points: Vec<[f64; 2]> = seeds.iter().map(|&i| all[i]).collect();
+        track_points(last_frame, frames, &points).map(|found| {
+            found
+                .into_iter()
+                .map(|(k, p)| (seeds[k], p))
+                .collect::<Vec<_>>()
+        })
     };
     let everyone: Vec<usize> = (0..all.len()).collect();
-    let mut alive: std::collections::BTreeMap<usize, [f32; 2]> =
+    let mut alive: std::collections::BTreeMap<usize, [f64; 2]> =
         track(&everyone, frames)?.into_iter().collect();
     let mut rescued = 0;
     if let (true, Some(clear)) = (rescue, frames.last()) {
@@ -772,14 +776,42 @@ fn track_bodies(
     let pairs = |pts: &[[f64; 2]], offset: usize| -> Tracked {
         pts.iter()
             .enumerate()
-            .filter_map(|(i, p)| {
-                alive
-                    .get(&(offset + i))
-                    .map(|q| (*p, [q[0] as f64, q[1] as f64]))
-            })
+            .filter_map(|(i, p)| alive.get(&(offset + i)).map(|q| (*p, *q)))
             .unzip()
     };
     Ok((pairs(a, 0), pairs(b, a.len()), rescued))
+}
+
+/// Track `points` (seen in `start`) through `frames`: for each that survives, its index in
+/// `points` and its position in the last frame. Points out of view are not tracked (the tracker
+/// refuses them).
+fn track_points(
+    start: &RgbImage,
+    frames: &[&RgbImage],
+    points: &[[f64; 2]],
+) -> Result<Vec<(usize, [f64; 2])>, CliError> {
+    let (seeded, starts): (Vec<usize>, Vec<[f32; 2]>) = points
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| in_view(**p, start))
+        .map(|(i, p)| (i, [p[0] as f32, p[1] as f32]))
+        .unzip();
+    if starts.is_empty() {
+        return Ok(Vec::new());
+    }
+    let params = TrackerParams {
+        redetect: false,
+        ..TrackerParams::default()
+    };
+    let mut tracker =
+        Tracker::with_points(params, &gray(start), &starts).map_err(CliError::input)?;
+    for f in frames {
+        tracker.step(&gray(f)).map_err(CliError::input)?;
+    }
+    Ok(tracker
+        .alive()
+        .map(|(id, p)| (seeded[id as usize], [p[0] as f64, p[1] as f64]))
+        .collect())
 }
 
 /// The held body's motion over a push from its surviving features: a rigid fit (a translation
@@ -952,12 +984,8 @@ fn reach_revolute(
     // Whether the roles of the two links are exchanged (after a push that did not turn the joint).
     let mut swapped = false;
     let mut stalled_last = false;
+    let view_fraction = params.view_fraction.filter(|&f| f > 0);
     for _round in 0..params.max_rounds {
-        // Either link can be turned to set the angle between them. Near the image's edge, a push
-        // may take the object out of the view, where the angle can no longer be measured: by
-        // turning the pushed link out, or, when the link does not turn (a stall: its joint or the
-        // object's friction holds it), by dragging the whole object along. Push the other link
-        // when its push is safe and this one's is not.
         // (The turn grows with the model's child's rotation and against its parent's.)
         let current_turn = if turn {
             Some(joint_turn(&state, swapped)?)
@@ -985,8 +1013,13 @@ fn reach_revolute(
                 }
             }
         };
+        // Either link can be turned to set the configuration. Near the image's edge, a push may
+        // take the object out of the view, where it can no longer be measured: by turning the
+        // pushed link out, or, when the link does not turn (a stall: its joint or the object's
+        // friction holds it), by dragging the whole object along. Push the other link when its
+        // push is safe and this one's is not.
         let safe = |b: &[[f64; 2]], push: &Push| {
-            let Some(fraction) = params.view_fraction.filter(|&f| f > 0) else {
+            let Some(fraction) = view_fraction else {
                 return true;
             };
             let few = |pts: &[[f64; 2]], moved: &dyn Fn([f64; 2]) -> [f64; 2]| {
@@ -1004,7 +1037,7 @@ fn reach_revolute(
                 && few(&state.pushed_points, &drag)
         };
         // (Not back onto a link whose last push stalled.)
-        let here = (params.view_fraction.is_some_and(|f| f > 0) && !stalled_last)
+        let here = (view_fraction.is_some() && !stalled_last)
             .then(|| {
                 plan_on(
                     &state.root_points,
@@ -1027,7 +1060,7 @@ fn reach_revolute(
             .ok();
             if there.is_some_and(|p| safe(&state.root_points, &p)) {
                 state.swap_roles();
-                std::mem::swap(&mut memory.root, &mut memory.pushed);
+                memory.swap();
                 shapes.swap();
                 swapped = !swapped;
             }
@@ -1143,7 +1176,7 @@ fn reach_revolute(
                 break;
             }
             state.swap_roles();
-            std::mem::swap(&mut memory.root, &mut memory.pushed);
+            memory.swap();
             swapped = !swapped;
         }
         stalled_last = stalled;
@@ -1318,11 +1351,7 @@ pub fn slide_state_of(joints: &JointSet, model: &Model, id: u32) -> Result<Slide
 }
 
 fn prismatic_joint(model: &Model, id: u32) -> Result<&articulate_model::ModelJoint, CliError> {
-    model
-        .joints
-        .iter()
-        .find(|j| j.id == id && j.kind == articulate_joints::JointKind::Prismatic)
-        .ok_or_else(|| CliError::Input(format!("the model has no prismatic joint {id}")))
+    joint_of_kind(model, id, articulate_joints::JointKind::Prismatic)
 }
 
 /// The state of the model's prismatic joint `id` with the bodies where `bodies` has them.
@@ -1444,6 +1473,17 @@ pub fn plan_joints(
     }
     plans.sort_by_key(|p| (p.depth, p.joint));
     Ok(plans)
+}
+
+/// The target `value` for the model's joint `id` as `articulate plan --target` reads it: degrees
+/// between the links of a revolute joint ([`Target::Angle`]), pixels of a prismatic joint's
+/// slide ([`Target::Slide`]); an unknown id is taken as revolute (and reported by the loop).
+pub fn joint_target(model: &Model, id: u32, value: f64) -> Target {
+    if prismatic_joint(model, id).is_ok() {
+        Target::Slide(Some(value))
+    } else {
+        Target::Angle(value.to_radians())
+    }
 }
 
 /// One joint's part of [`reach_joints`].
@@ -1597,29 +1637,18 @@ fn retrack_through(
     if seeds.is_empty() || frames.is_empty() {
         return Ok(BodyPoints::new());
     }
-    let starts: Vec<[f32; 2]> = seeds
-        .iter()
-        .map(|(_, p)| [p[0] as f32, p[1] as f32])
-        .collect();
-    let params = TrackerParams {
-        redetect: false,
-        ..TrackerParams::default()
-    };
-    let mut tracker =
-        Tracker::with_points(params, &gray(start), &starts).map_err(CliError::input)?;
-    for f in frames {
-        tracker.step(&gray(f)).map_err(CliError::input)?;
-    }
     let mut seeded: std::collections::BTreeMap<u32, usize> = Default::default();
     for (b, _) in &seeds {
         *seeded.entry(*b).or_insert(0) += 1;
     }
+    let points: Vec<[f64; 2]> = seeds.iter().map(|s| s.1).collect();
+    let frames: Vec<&RgbImage> = frames.iter().collect();
     let mut pairs: std::collections::BTreeMap<u32, Tracked> = Default::default();
-    for (id, q) in tracker.alive() {
-        let (b, p) = seeds[id as usize];
+    for (k, q) in track_points(start, &frames, &points)? {
+        let (b, p) = seeds[k];
         let e = pairs.entry(b).or_default();
         e.0.push(p);
-        e.1.push([q[0] as f64, q[1] as f64]);
+        e.1.push(q);
     }
     Ok(pairs
         .into_iter()

@@ -22,7 +22,8 @@
 use articulate::eval::{learn_frames, scene_spec};
 use articulate::pipeline::{PipelineOutput, PipelineParams};
 use articulate::task::{
-    plan_joints, reach, reach_joints, JointOutcome, JointPlan, Target, TaskOutcome, TaskParams,
+    joint_target, plan_joints, reach, reach_joints, JointOutcome, JointPlan, Target, TaskOutcome,
+    TaskParams,
 };
 use articulate_sim::Scene;
 
@@ -194,25 +195,30 @@ fn chain_task(
     let plans = plan_joints(&out.joints, &out.model, &ids).expect("plans");
     let targets: Vec<(u32, f64)> = plans.iter().map(|p| (p.joint, target(p))).collect();
     let plans = plan_joints(&out.joints, &out.model, &targets).expect("plans");
-    // In a plan, degrees between the links of a revolute joint, pixels of a prismatic one's slide.
-    let targets: Vec<(u32, Target)> = plans
+    let targets: Vec<(u32, Target)> = targets
         .iter()
-        .map(|p| match p.kind {
-            "prismatic" => (p.joint, Target::Slide(Some(p.target))),
-            _ => (p.joint, Target::Angle(p.target.to_radians())),
-        })
+        .map(|&(id, v)| (id, joint_target(&out.model, id, v)))
         .collect();
-    let done = reach_joints(
-        &mut scene,
+    (plans, reach_all(&mut scene, &frames, &out, &targets))
+}
+
+/// `task::reach_joints` on a learned scene with the default parameters.
+fn reach_all(
+    scene: &mut Scene,
+    frames: &[image::RgbImage],
+    out: &PipelineOutput,
+    targets: &[(u32, Target)],
+) -> Vec<JointOutcome> {
+    reach_joints(
+        scene,
         &frames[0],
         frames.last().expect("frames"),
         &out.joints,
         &out.model,
-        &targets,
+        targets,
         &TaskParams::default(),
     )
-    .expect("the loops run");
-    (plans, done)
+    .expect("the loops run")
 }
 
 /// 25° towards a right angle, from where the plan found the joint.
@@ -308,16 +314,7 @@ fn a_base_and_its_arms_are_brought_to_target_turns() {
             _ => (j.id, Target::Slide(None)),
         })
         .collect();
-    let done = reach_joints(
-        &mut scene,
-        &frames[0],
-        frames.last().expect("frames"),
-        &out.joints,
-        &out.model,
-        &targets,
-        &TaskParams::default(),
-    )
-    .expect("the loops run");
+    let done = reach_all(&mut scene, &frames, &out, &targets);
     assert_eq!(done.len(), 3);
     for j in &done {
         let o = &j.outcome;
