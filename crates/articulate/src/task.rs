@@ -1316,6 +1316,25 @@ impl SlideState {
         Some((c[0] - c_first[0]) * u[0] + (c[1] - c_first[1]) * u[1])
     }
 
+    /// [`SlideState::slide`], or an error when the parent has too few features to measure it.
+    fn slide_now(&self) -> Result<f64, CliError> {
+        self.slide()
+            .ok_or_else(|| CliError::Input("the slide's parent has too few features".into()))
+    }
+
+    /// The push of the child from the slide `current` towards `target` (default planner).
+    fn plan_from(&self, current: f64, target: f64) -> Result<Push, CliError> {
+        articulate_plan::plan_prismatic(
+            &self.child_now,
+            &self.parent_now,
+            self.axis_now(),
+            current,
+            target,
+            &PlanParams::default(),
+        )
+        .map_err(CliError::input)
+    }
+
     /// The axis now (turned with the parent).
     fn axis_now(&self) -> [f64; 2] {
         self.parent_motion()
@@ -1444,18 +1463,8 @@ pub fn plan_joints(
             }
         } else {
             let s = slide_state_of(joints, model, id)?;
-            let current = s
-                .slide()
-                .ok_or_else(|| CliError::Input("the slide's parent has too few features".into()))?;
-            let push = articulate_plan::plan_prismatic(
-                &s.child_now,
-                &s.parent_now,
-                s.axis_now(),
-                current,
-                target,
-                &params,
-            )
-            .map_err(CliError::input)?;
+            let current = s.slide_now()?;
+            let push = s.plan_from(current, target)?;
             JointPlan {
                 joint: id,
                 kind: "prismatic",
@@ -1702,18 +1711,7 @@ pub fn plan_slide_from_learned(
 ) -> Result<(SlideState, Push), CliError> {
     let s = slide_state(joints, model)?;
     let target = target_px.unwrap_or(0.5 * (s.range[0] + s.range[1]));
-    let current = s
-        .slide()
-        .ok_or_else(|| CliError::Input("the slide's parent has too few features".into()))?;
-    let push = articulate_plan::plan_prismatic(
-        &s.child_now,
-        &s.parent_now,
-        s.axis_now(),
-        current,
-        target,
-        &PlanParams::default(),
-    )
-    .map_err(CliError::input)?;
+    let push = s.plan_from(s.slide_now()?, target)?;
     Ok((s, push))
 }
 
@@ -1748,10 +1746,6 @@ pub fn reach_slide_from(
             "the slide target is not finite (no observed range?)".into(),
         ));
     }
-    let measure = |s: &SlideState| {
-        s.slide()
-            .ok_or_else(|| CliError::Input("the slide's parent has too few features".into()))
-    };
     let mut pushes = Vec::new();
     let mut open_loop_pushes = 0u32;
     let mut reason = None;
@@ -1760,7 +1754,7 @@ pub fn reach_slide_from(
         .last()
         .cloned()
         .unwrap_or_else(|| scene.render_current());
-    let start = measure(&state)?;
+    let start = state.slide_now()?;
     let mut reached = false;
     // Whether the parent is pushed (after pushes of the child that did not move the joint).
     let mut swapped = false;
@@ -1770,7 +1764,7 @@ pub fn reach_slide_from(
     let mut given_up = 0;
     let mut rescued = 0u32;
     for _round in 0..params.max_rounds {
-        let current = measure(&state)?;
+        let current = state.slide_now()?;
         if (target - current).abs() <= params.tolerance_px {
             reached = true;
             break;
@@ -1914,7 +1908,7 @@ pub fn reach_slide_from(
             break;
         }
     }
-    let measured = measure(&state)?;
+    let measured = state.slide_now()?;
     if !reached && reason.is_none() {
         // The last push may have arrived.
         reached = (target - measured).abs() <= params.tolerance_px;
