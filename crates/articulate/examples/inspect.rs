@@ -160,6 +160,13 @@ fn main() {
             .or_insert([0; 3])[2] += 1;
     }
     println!("per label [detected, complete, noise]: {detected:?}");
+    let mut bridged = std::collections::BTreeMap::new();
+    for b in &g.bridged {
+        if let Some(f) = g.features.iter().find(|f| f.id == b.id) {
+            *bridged.entry(label(f.positions[0])).or_insert(0) += 1;
+        }
+    }
+    println!("bridged per label: {bridged:?}");
     println!("tolerance {:?}", g.tolerance);
     {
         let labels: Vec<String> = g.features.iter().map(|f| label(f.positions[0])).collect();

@@ -111,6 +111,10 @@ pub struct GraphArgs {
     /// Fixed distance tolerance in pixels instead of the derived one.
     #[arg(long)]
     pub tolerance: Option<f32>,
+    /// Also make vertices of the partial tracks that one rigid group of complete tracks carries
+    /// (experimental, off by default: docs/results.md, "Bridging partial tracks").
+    #[arg(long)]
+    pub bridge: bool,
     /// Print timings and figures as JSON on stderr.
     #[arg(long)]
     pub stats: bool,

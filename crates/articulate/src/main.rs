@@ -193,6 +193,10 @@ enum Command {
         /// the tables.
         #[arg(long)]
         json: bool,
+        /// Build the distance graph with bridged partial tracks (`articulate-graph --bridge`;
+        /// experimental).
+        #[arg(long)]
+        bridge: bool,
     },
     /// Plan the push that brings a revolute joint of a learned scene to a target angle, or a
     /// prismatic one to a target slide.
@@ -929,7 +933,10 @@ fn run(args: Args) -> Result<(), CliError> {
             pushes,
             trials: trials_file,
             json,
+            bridge,
         } => {
+            let mut params = PipelineParams::default();
+            params.graph.bridge = bridge;
             for o in &objects {
                 if !PAPER_OBJECTS.contains(&o.as_str()) {
                     return Err(CliError::Usage(format!(
@@ -974,7 +981,7 @@ fn run(args: Args) -> Result<(), CliError> {
                 Some(policy) => articulate::explore::run_explore_trials(
                     &objects,
                     first_seed..first_seed + seeds,
-                    &PipelineParams::default(),
+                    &params,
                     &articulate::explore::ExploreSettings {
                         policy,
                         pushes,
@@ -985,7 +992,7 @@ fn run(args: Args) -> Result<(), CliError> {
                 None => eval::run_trials(
                     &objects,
                     first_seed..first_seed + seeds,
-                    &PipelineParams::default(),
+                    &params,
                     target,
                     &progress,
                 ),

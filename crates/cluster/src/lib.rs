@@ -58,7 +58,7 @@ use articulate_graph::{DistanceGraph, Motion};
 use serde::{Deserialize, Serialize};
 
 /// Layout version of the bodies file.
-pub const BODIES_VERSION: u16 = 3;
+pub const BODIES_VERSION: u16 = 4;
 
 /// Errors of the cluster stage.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -332,6 +332,7 @@ mod tests {
                 method: "fixed".into(),
             },
             dropped_features: 0,
+            bridged: Vec::new(),
         }
     }
 

@@ -43,7 +43,7 @@ pub fn distance_ranges(features: &[FeatureTrack]) -> Vec<f32> {
         .collect()
 }
 
-fn pair_range(a: &[[f32; 2]], b: &[[f32; 2]]) -> f32 {
+pub(crate) fn pair_range(a: &[[f32; 2]], b: &[[f32; 2]]) -> f32 {
     let mut lo = f32::INFINITY;
     let mut hi = f32::NEG_INFINITY;
     for (p, q) in a.iter().zip(b) {
@@ -624,6 +624,7 @@ pub fn build_graph(tracks: &TrackSet, params: &GraphParams) -> Result<DistanceGr
                 method: "none".into(),
             },
             dropped_features,
+            bridged: Vec::new(),
         });
     }
     // Fewer than two features need no special case: they have no pair, hence no edge.
@@ -650,8 +651,22 @@ pub fn build_graph(tracks: &TrackSet, params: &GraphParams) -> Result<DistanceGr
         },
         ..tolerance
     };
-    let n = features.len();
     let tol = tolerance.tolerance_px;
+    // Partial tracks that one rigid group of complete ones carries join them (`bridge`); the
+    // tolerance above comes from the complete tracks alone.
+    let mut bridged = Vec::new();
+    let mut features = features;
+    if params.bridge {
+        let found = crate::bridge::bridge_tracks(tracks, &features, tol);
+        for (f, span) in found {
+            features.push(f);
+            bridged.push(span);
+        }
+        features.sort_by_key(|f| f.id);
+        bridged.sort_by_key(|b| b.id);
+    }
+    let dropped_features = dropped_features - bridged.len() as u32;
+    let n = features.len();
     let motion: Vec<Motion> = motions(&features, tol);
     let local: Vec<Option<LocalMotion>> = (0..n)
         .into_par_iter()
@@ -679,6 +694,7 @@ pub fn build_graph(tracks: &TrackSet, params: &GraphParams) -> Result<DistanceGr
         edges,
         tolerance,
         dropped_features,
+        bridged,
     })
 }
 

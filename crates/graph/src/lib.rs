@@ -30,8 +30,10 @@
 //! assert!(g.edges.iter().all(|e| (e[0] < 4) == (e[1] < 4)));
 //! ```
 
+pub mod bridge;
 mod build;
 
+pub use bridge::{bridge_tracks, BridgedSpan};
 pub use build::{
     build_graph, derive_tolerance, distance_ranges, motions, rigid_motion, Motion, Tolerance,
     BACKGROUND_HYPOTHESES, MOVING_MIN_PX, RIGID_NEIGHBOURS, STATIC_MOVING_MULTIPLE,
@@ -41,7 +43,7 @@ use articulate_format::{Kind, Payload};
 use serde::{Deserialize, Serialize};
 
 /// Layout version of the graph file.
-pub const GRAPH_VERSION: u16 = 1;
+pub const GRAPH_VERSION: u16 = 2;
 
 /// Errors of the graph stage. Too little data (fewer than two frames or features) is not one: it
 /// gives a graph without edges, so that the model can say the scene showed no motion.
@@ -76,8 +78,12 @@ pub struct DistanceGraph {
     pub edges: Vec<[u32; 2]>,
     /// How the distance tolerance was derived, and its value.
     pub tolerance: Tolerance,
-    /// Features dropped because they were not tracked through the whole sequence.
+    /// Features dropped because they were not tracked through the whole sequence (and not
+    /// bridged).
     pub dropped_features: u32,
+    /// Vertices completed by bridging (see [`bridge`]), in increasing id, with the frames their
+    /// features were tracked in; outside them a vertex moves as the rigid group that carried it.
+    pub bridged: Vec<BridgedSpan>,
 }
 
 impl Payload for DistanceGraph {
@@ -155,6 +161,13 @@ pub struct GraphParams {
     pub min_tolerance_px: f32,
     /// Upper bound of the derived tolerance as a fraction of the image diagonal.
     pub max_tolerance_fraction: f32,
+    /// Complete the partial tracks that one rigid group of complete tracks carries (see
+    /// [`bridge`]): off, the paper's rule (complete tracks only). On, it gives the pocket knife's
+    /// occluded saw its body in 5 more trials of 30 but costs 5 of the paper's 150 trials (a
+    /// drifting group of a link's features gains bridged members and becomes a body of its own;
+    /// `docs/results.md`).
+    #[serde(default)]
+    pub bridge: bool,
 }
 
 impl Default for GraphParams {
@@ -164,6 +177,7 @@ impl Default for GraphParams {
             noise_multiple: 3.0,
             min_tolerance_px: 1.0,
             max_tolerance_fraction: 0.01,
+            bridge: false,
         }
     }
 }

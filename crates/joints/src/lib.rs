@@ -92,7 +92,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Layout version of the joints file.
-pub const JOINTS_VERSION: u16 = 4;
+pub const JOINTS_VERSION: u16 = 5;
 
 /// Errors of the joint stage.
 #[derive(Debug, thiserror::Error)]

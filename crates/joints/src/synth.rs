@@ -171,6 +171,7 @@ pub fn body_set(
         edges,
         tolerance,
         dropped_features: 0,
+        bridged: Vec::new(),
     };
     BodySet {
         graph,

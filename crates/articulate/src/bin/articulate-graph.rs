@@ -22,6 +22,7 @@ fn run(args: Args) -> Result<(), CliError> {
     let read_s = start.elapsed().as_secs_f64();
     let params = GraphParams {
         tolerance_px: args.tolerance,
+        bridge: args.bridge,
         ..GraphParams::default()
     };
     let t = Instant::now();
