@@ -10,7 +10,7 @@ use serde::Serialize;
 use crate::cli::CliError;
 use crate::pipeline::{self, PipelineParams};
 use crate::score::{median_p95, score_model, TrialScore};
-use crate::task::{reach, Target, TaskOutcome, TaskParams};
+use crate::task::{reach, reach_joints, Target, TaskOutcome, TaskParams};
 
 /// One trial's record.
 #[derive(Clone, Debug, Serialize)]
@@ -37,6 +37,10 @@ pub struct Trial {
     /// (`None`: none could be planned). Empty otherwise.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub explored: Vec<Option<articulate_plan::explore::ExplorePush>>,
+    /// With [`EvalTask::all_joints`]: every joint's loop, in the order they ran (empty otherwise,
+    /// or when the structure was wrong or the loops could not start).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub joint_tasks: Vec<crate::task::JointOutcome>,
 }
 
 /// Per body, its features' trajectories.
@@ -112,9 +116,30 @@ pub struct EvalTask {
     /// Slide of a prismatic joint (see [`Target::Slide`]), pixels; `None`: the middle of its
     /// observed range.
     pub slide_px: Option<f64>,
+    /// Instead of one joint to `angle_rad` or `slide_px`: every joint of the model to the middle
+    /// of its observed range ([`EvalTask::all_targets`]), one loop per joint
+    /// ([`crate::task::reach_joints`]).
+    pub all_joints: bool,
 }
 
 impl EvalTask {
+    /// With [`EvalTask::all_joints`], the target of every joint of a learned model: a revolute
+    /// joint's turn ([`Target::Turn`], measured on the features, so it holds for a base whose
+    /// visible area does not stand for its axis) and a prismatic joint's slide, each to the
+    /// middle of the range the exploration showed (it ends at one end of it).
+    pub fn all_targets(model: &articulate_model::Model) -> Vec<(u32, Target)> {
+        model
+            .joints
+            .iter()
+            .map(|j| match j.kind {
+                articulate_joints::JointKind::Revolute => {
+                    (j.id, Target::Turn(0.5 * (j.lower + j.upper)))
+                }
+                _ => (j.id, Target::Slide(None)),
+            })
+            .collect()
+    }
+
     /// The target for a learned model.
     pub fn target_for(&self, model: &articulate_model::Model) -> Target {
         if model
@@ -168,14 +193,39 @@ pub fn trial(
                 task: None,
                 earlier_pushes,
                 explored: Vec::new(),
+                joint_tasks: Vec::new(),
             })
         }
     };
     let score = score_output(&out, &truth)?;
-    let task = match task {
+    let (mut task_outcome, mut joint_tasks) = (None, Vec::new());
+    match task {
+        Some(task) if score.structure_correct && task.all_joints => {
+            let targets = EvalTask::all_targets(&out.model);
+            let last = frames.last().unwrap_or(&frames[0]);
+            // A run that cannot start (no joint, a plan error) leaves no loops: the row counts
+            // it as failed.
+            if let Ok(done) = reach_joints(
+                &mut scene,
+                &frames[0],
+                last,
+                &out.joints,
+                &out.model,
+                &targets,
+                &TaskParams::default(),
+            ) {
+                joint_tasks = done
+                    .into_iter()
+                    .map(|mut j| {
+                        j.outcome.frames = Vec::new();
+                        j
+                    })
+                    .collect();
+            }
+        }
         Some(task) if score.structure_correct => {
             let target = task.target_for(&out.model);
-            Some(
+            task_outcome = Some(
                 match reach(
                     &mut scene,
                     &frames[0],
@@ -192,10 +242,10 @@ pub fn trial(
                     },
                     Err(e) => TaskOutcome::failed(target, e.to_string()),
                 },
-            )
+            );
         }
-        _ => None,
-    };
+        _ => {}
+    }
     Ok(Trial {
         object: object.into(),
         seed,
@@ -203,9 +253,10 @@ pub fn trial(
         score: Some(score),
         error: None,
         pipeline_s,
-        task,
+        task: task_outcome,
         earlier_pushes,
         explored: Vec::new(),
+        joint_tasks,
     })
 }
 
@@ -617,10 +668,196 @@ pub fn task_table(trials: &[Trial], tolerance: f64) -> String {
     s
 }
 
+/// One row of [`joints_task_table`]: every joint of an object brought to a target, per object.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct JointsTaskRow {
+    /// Object name.
+    pub object: String,
+    /// Trials of it.
+    pub trials: usize,
+    /// Trials in which the loops ran (the structure was right and the targets could be planned).
+    pub task_run: usize,
+    /// Trials in which some joint has no final figure (its loop stopped with an error, or the
+    /// truth cannot score its end).
+    pub failed: usize,
+    /// Trials in which every joint ends within the tolerance of its target (the truth once every
+    /// loop has run: a later loop may move an earlier joint).
+    pub all_within_tolerance: usize,
+    /// Joints scored, and those within the tolerance.
+    pub joints: usize,
+    /// Of `joints`.
+    pub joints_within_tolerance: usize,
+    /// Joints whose loop reported its target reached but that end beyond the tolerance by the
+    /// truth (the robot's own measure was wrong).
+    pub reached_but_off: usize,
+    /// Revolute joints' final true errors, degrees.
+    pub turn_error_deg: Option<MedianP95>,
+    /// Prismatic joints' final true errors, pixels.
+    pub slide_error_px: Option<MedianP95>,
+    /// Median number of pushes per trial, all loops together.
+    pub pushes_median: f64,
+}
+
+/// The all-joints task per object ([`EvalTask::all_joints`]): within `tolerance` degrees of a
+/// revolute joint's target turn, or pixels of a prismatic joint's target slide.
+pub fn joints_task_rows(trials: &[Trial], tolerance: f64) -> Vec<JointsTaskRow> {
+    let error = |j: &crate::task::JointOutcome| j.final_true.map(|v| (v - j.outcome.target).abs());
+    objects_of(trials)
+        .into_iter()
+        .map(|o| {
+            let ts: Vec<&Trial> = trials.iter().filter(|t| t.object == o).collect();
+            let run: Vec<&Trial> = ts
+                .iter()
+                .copied()
+                .filter(|t| !t.joint_tasks.is_empty())
+                .collect();
+            let failed = run
+                .iter()
+                .filter(|t| t.joint_tasks.iter().any(|j| error(j).is_none()))
+                .count();
+            let all_ok = run
+                .iter()
+                .filter(|t| {
+                    t.joint_tasks
+                        .iter()
+                        .all(|j| error(j).is_some_and(|e| e <= tolerance))
+                })
+                .count();
+            let scored: Vec<(&str, f64)> = run
+                .iter()
+                .flat_map(|t| t.joint_tasks.iter())
+                .filter_map(|j| Some((j.outcome.unit, error(j)?)))
+                .collect();
+            let of = |unit: &str| -> Vec<f64> {
+                scored.iter().filter(|s| s.0 == unit).map(|s| s.1).collect()
+            };
+            let pushes: Vec<f64> = run
+                .iter()
+                .map(|t| {
+                    t.joint_tasks
+                        .iter()
+                        .map(|j| j.outcome.pushes.len())
+                        .sum::<usize>() as f64
+                })
+                .collect();
+            JointsTaskRow {
+                object: o.to_string(),
+                trials: ts.len(),
+                task_run: run.len(),
+                failed,
+                all_within_tolerance: all_ok,
+                joints: scored.len(),
+                joints_within_tolerance: scored.iter().filter(|s| s.1 <= tolerance).count(),
+                reached_but_off: run
+                    .iter()
+                    .flat_map(|t| t.joint_tasks.iter())
+                    .filter(|j| j.outcome.reached && error(j).is_some_and(|e| e > tolerance))
+                    .count(),
+                turn_error_deg: median_p95_of(&of("deg")),
+                slide_error_px: median_p95_of(&of("px")),
+                pushes_median: median_p95(&pushes).map_or(0.0, |m| m.0),
+            }
+        })
+        .collect()
+}
+
+/// Markdown table of the all-joints task per object.
+pub fn joints_task_table(trials: &[Trial], tolerance: f64) -> String {
+    let mut s = format!("| object | trials | task run | failed (a joint without final figure) | every joint within {tolerance}° / {tolerance} px (truth) | joints within | reported reached but off | turn error median / p95 (°) | slide error median / p95 (px) | pushes median |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    for r in joints_task_rows(trials, tolerance) {
+        s += &format!(
+            "| {} | {} | {} | {} | {} ({:.0}%) | {} of {} | {} | {} | {} | {:.0} |\n",
+            r.object,
+            r.trials,
+            r.task_run,
+            r.failed,
+            r.all_within_tolerance,
+            100.0 * r.all_within_tolerance as f64 / r.trials.max(1) as f64,
+            r.joints_within_tolerance,
+            r.joints,
+            r.reached_but_off,
+            fmt_median_p95(r.turn_error_deg),
+            fmt_median_p95(r.slide_error_px),
+            r.pushes_median,
+        );
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::score::{JointVerdict, TrialScore};
+
+    /// A trial whose joints' loops ended at `ends`: (target, final truth) in degrees for turns,
+    /// pixels for slides (`slide`), `None` where the truth cannot score it.
+    fn joint_trial(ends: &[(f64, Option<f64>, bool)]) -> Trial {
+        let mut t = trial(&[(1.0, true)], 0);
+        // Every loop says it reached its target.
+        t.joint_tasks = ends
+            .iter()
+            .enumerate()
+            .map(|(k, &(target, end, slide))| {
+                let goal = if slide {
+                    Target::Slide(Some(target))
+                } else {
+                    Target::Turn(target.to_radians())
+                };
+                let mut outcome = TaskOutcome::failed(goal, String::new());
+                outcome.reached = true;
+                let push = articulate_plan::Push {
+                    contact: [0.0; 2],
+                    direction: [1.0, 0.0],
+                    length_px: 1.0,
+                    lever_px: 0.0,
+                    current: 0.0,
+                    target: 0.0,
+                    displacement: 0.0,
+                    step: 0.0,
+                    rotation: 0.0,
+                };
+                outcome.pushes = vec![push; 2];
+                crate::task::JointOutcome {
+                    joint: k as u32,
+                    outcome,
+                    final_true: end,
+                    predicted_bodies: Vec::new(),
+                }
+            })
+            .collect();
+        t
+    }
+
+    #[test]
+    fn the_joints_task_counts_a_trial_when_every_joint_ends_within_tolerance() {
+        let trials = vec![
+            joint_trial(&[(10.0, Some(11.0), false), (20.0, Some(21.5), true)]),
+            // One joint 3° off: the trial misses, its other joint still counts.
+            joint_trial(&[(10.0, Some(13.0), false), (-5.0, Some(-5.5), false)]),
+            // A joint the truth cannot score: failed, and not within.
+            joint_trial(&[(10.0, None, false), (30.0, Some(30.0), false)]),
+            // The structure was wrong: no loops.
+            trial(&[(1.0, false)], 1),
+        ];
+        let rows = joints_task_rows(&trials, 2.0);
+        assert_eq!(rows.len(), 1);
+        let r = &rows[0];
+        assert_eq!(
+            (r.trials, r.task_run, r.failed, r.all_within_tolerance),
+            (4, 3, 1, 1)
+        );
+        assert_eq!((r.joints, r.joints_within_tolerance), (5, 4));
+        assert_eq!(r.reached_but_off, 1);
+        let turn = r.turn_error_deg.unwrap();
+        assert!((turn.median - 0.5).abs() < 1e-9, "{turn:?}");
+        assert!((r.slide_error_px.unwrap().median - 1.5).abs() < 1e-9);
+        assert_eq!(r.pushes_median, 4.0);
+        let table = joints_task_table(&trials, 2.0);
+        assert!(
+            table.contains("| x | 4 | 3 | 1 | 1 (25%) | 4 of 5 |"),
+            "{table}"
+        );
+    }
 
     fn trial(joints: &[(f64, bool)], missed: usize) -> Trial {
         Trial {
@@ -648,6 +885,7 @@ mod tests {
             pipeline_s: 0.0,
             task: None,
             explored: Vec::new(),
+            joint_tasks: Vec::new(),
             earlier_pushes: Vec::new(),
         }
     }

@@ -327,6 +327,7 @@ pub fn explore_trial(
         task: None,
         earlier_pushes: scores,
         explored: pushes,
+        joint_tasks: Vec::new(),
     };
     Ok(trial)
 }

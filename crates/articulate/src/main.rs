@@ -193,6 +193,11 @@ enum Command {
         /// the tables.
         #[arg(long)]
         json: bool,
+        /// With `--task`: bring every joint of the learned model to the middle of its observed
+        /// range instead (a revolute joint's turn, a prismatic joint's slide), one closed loop per
+        /// joint, deepest first; a trial counts when every joint ends within 2° or 2 px.
+        #[arg(long, requires = "task")]
+        all_joints: bool,
         /// Build the distance graph with bridged partial tracks (`articulate-graph --bridge`;
         /// experimental).
         #[arg(long)]
@@ -766,6 +771,7 @@ fn run(args: Args) -> Result<(), CliError> {
             eval::EvalTask {
                 angle_rad: angle.to_radians(),
                 slide_px: slide,
+                all_joints: false,
             },
             &JointTargets {
                 angles_or_slides: &targets,
@@ -933,6 +939,7 @@ fn run(args: Args) -> Result<(), CliError> {
             pushes,
             trials: trials_file,
             json,
+            all_joints,
             bridge,
         } => {
             let mut params = PipelineParams::default();
@@ -976,6 +983,7 @@ fn run(args: Args) -> Result<(), CliError> {
             let target = task.then_some(eval::EvalTask {
                 angle_rad: angle.to_radians(),
                 slide_px: slide,
+                all_joints,
             });
             let trials = match explore {
                 Some(policy) => articulate::explore::run_explore_trials(
@@ -1010,7 +1018,8 @@ fn run(args: Args) -> Result<(), CliError> {
                     "objects": eval::structure_rows(&trials),
                     "reliability": eval::reliability_rows(&trials),
                     "recordings": eval::recordings_rows(&trials),
-                    "task": task.then(|| eval::task_rows(&trials, TASK_TOLERANCE)),
+                    "task": (task && !all_joints).then(|| eval::task_rows(&trials, TASK_TOLERANCE)),
+                    "joints_task": all_joints.then(|| eval::joints_task_rows(&trials, TASK_TOLERANCE)),
                     "target_deg": task.then_some(angle),
                     "target_slide_px": if task { json!(slide) } else { serde_json::Value::Null },
                     "seconds": start.elapsed().as_secs_f64(),
@@ -1028,7 +1037,9 @@ fn run(args: Args) -> Result<(), CliError> {
                     "\nScenes of several pushes, learned from the first pushes alone and from all:\n\n{recordings}"
                 );
             }
-            if task {
+            if all_joints {
+                text += &format!("\n{}", eval::joints_task_table(&trials, TASK_TOLERANCE));
+            } else if task {
                 text += &format!("\n{}", eval::task_table(&trials, TASK_TOLERANCE));
             }
             text += &format!(

@@ -883,6 +883,9 @@ fn joint_motion(
 const LEAVING_VIEW: &str =
     "the object is leaving the view (the pivot or most of a link is out of the image)";
 const BOTH_STALL: &str = "the joint does not move when either link is pushed (joint limit?)";
+/// The loop's last push could not be measured, so the end it reports is the commanded one.
+const UNMEASURED_END: &str = "the target is where the last push was commanded to bring the joint: \
+     the manipulator covered the pushed link, so that push's effect was not measured";
 
 /// Run the closed loop on `scene`, which has just recorded the exploration the model was learned
 /// from; `first_frame` is that exploration's first frame (the links' areas are found from their
@@ -969,6 +972,8 @@ fn reach_revolute(
     };
     let mut pushes = Vec::new();
     let mut open_loop_pushes = 0u32;
+    // Whether the last push was open loop (its effect taken as commanded).
+    let mut last_open_loop = false;
     let mut reason = None;
     // Clear the view before measuring and pushing.
     let mut frames_all = scene.withdraw(params.withdraw_frames);
@@ -1082,8 +1087,14 @@ fn reach_revolute(
             }
         };
         if push.displacement.abs() <= params.tolerance_rad {
-            // Measured, or predicted after an open-loop push (`open_loop_pushes` says which).
-            reached = true;
+            // Measured; after an open-loop push it is only the command's prediction (a
+            // quasi-static push turns a link by what friction and the lever allow, not by what
+            // was commanded: on the pocket knife's blade 3-11 degrees off), which is not
+            // reaching the target.
+            reached = !last_open_loop;
+            if last_open_loop {
+                reason = Some(UNMEASURED_END.into());
+            }
             break;
         }
         // The manipulator touches whichever link is under the contact point. A feature is a
@@ -1133,17 +1144,14 @@ fn reach_revolute(
         // Only a clear command (4 tolerances) tells a stall from tracking noise near the target.
         let needed = params.min_features.min(b_now.len());
         let clear = 4.0 * params.tolerance_rad;
-        let (turn, stalled) =
-            match joint_motion(turns, needed, commanded, clear, params.stall_fraction) {
-                Some(m) => m,
-                None => {
-                    // The manipulator covered the whole pushed body: take the commanded rotation
-                    // (open loop for this push); the next push re-measures from freshly seeded
-                    // features.
-                    open_loop_pushes += 1;
-                    (commanded, false)
-                }
-            };
+        let measured = joint_motion(turns, needed, commanded, clear, params.stall_fraction);
+        // None: the manipulator covered the whole pushed body. Take the commanded rotation (open
+        // loop for this push); the next push re-measures from freshly seeded features.
+        last_open_loop = measured.is_none();
+        if last_open_loop {
+            open_loop_pushes += 1;
+        }
+        let (turn, stalled) = measured.unwrap_or((commanded, false));
         let a_new: Vec<[f64; 2]> = a_now.iter().map(|&p| ta.apply(p)).collect();
         let b_new: Vec<[f64; 2]> = b_now
             .iter()

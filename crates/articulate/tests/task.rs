@@ -329,3 +329,34 @@ fn a_base_and_its_arms_are_brought_to_target_turns() {
         );
     }
 }
+
+#[test]
+fn a_loop_whose_last_push_was_not_measured_does_not_claim_the_target() {
+    // The pocket knife, seed 2: the blade's loop (after the saw's) ended, before, with one push
+    // during which the manipulator covered the whole blade. Its effect was taken as commanded,
+    // the command said "there", and the loop reported the target reached while the truth ended
+    // about 9° short of it (docs/results.md). A loop that says it reached its target must have
+    // reached it; one whose last push it could not measure says so instead.
+    let (mut scene, frames, out) = learned("pocket-knife", 2);
+    let targets = articulate::eval::EvalTask::all_targets(&out.model);
+    let done = reach_all(&mut scene, &frames, &out, &targets);
+    assert_eq!(done.len(), 2);
+    for j in &done {
+        let o = &j.outcome;
+        let end = j.final_true.expect("the truth scores the end");
+        if o.reached {
+            assert!(
+                (end - o.target).abs() <= 2.0,
+                "joint {} reports its target reached: true {end}, target {}",
+                j.joint,
+                o.target
+            );
+        } else {
+            assert!(
+                o.reason.is_some(),
+                "joint {}: not reached, and no reason",
+                j.joint
+            );
+        }
+    }
+}
