@@ -303,17 +303,7 @@ fn a_base_and_its_arms_are_brought_to_target_turns() {
     // ends its block hinge 5° off after the slide's loop, 0.9° when alone: docs/results.md.)
     let seed = 1;
     let (mut scene, frames, out) = learned("toy", seed);
-    let targets: Vec<(u32, Target)> = out
-        .model
-        .joints
-        .iter()
-        .map(|j| match j.kind {
-            articulate_joints::JointKind::Revolute => {
-                (j.id, Target::Turn(0.5 * (j.lower + j.upper)))
-            }
-            _ => (j.id, Target::Slide(None)),
-        })
-        .collect();
+    let targets = articulate::eval::EvalTask::all_targets(&out.model);
     let done = reach_all(&mut scene, &frames, &out, &targets);
     assert_eq!(done.len(), 3);
     for j in &done {

@@ -313,34 +313,22 @@ mod tests {
     /// The scene's complete features (a background grid, a 5x4 grid on body 1, a 5x3 grid on
     /// body 2 just below it) and `extra` partial ones.
     fn scene(extra: Vec<Feature>) -> (articulate_traj::TrackSet, Vec<Feature>) {
+        // (count, columns, first point, spacing, body) of each grid.
+        let grids = [
+            (48u32, 8u32, [30.0f32, 30.0f32], [80.0f32, 80.0f32], 0u8),
+            (20, 5, [300.0, 200.0], [9.0, 8.0], 1),
+            (15, 5, [300.0, 236.0], [9.0, 8.0], 2),
+        ];
         let mut fs = Vec::new();
-        let all = 0..FRAMES;
-        for k in 0..48u32 {
-            let at = [30.0 + 80.0 * (k % 8) as f32, 30.0 + 80.0 * (k / 8) as f32];
-            fs.push(Feature {
-                id: fs.len() as u32,
-                at,
-                body: 0,
-                frames: all.clone(),
-            });
-        }
-        for k in 0..20u32 {
-            let at = [300.0 + 9.0 * (k % 5) as f32, 200.0 + 8.0 * (k / 5) as f32];
-            fs.push(Feature {
-                id: fs.len() as u32,
-                at,
-                body: 1,
-                frames: all.clone(),
-            });
-        }
-        for k in 0..15u32 {
-            let at = [300.0 + 9.0 * (k % 5) as f32, 236.0 + 8.0 * (k / 5) as f32];
-            fs.push(Feature {
-                id: fs.len() as u32,
-                at,
-                body: 2,
-                frames: all.clone(),
-            });
+        for (count, cols, origin, step, body) in grids {
+            for k in 0..count {
+                let at = [
+                    origin[0] + step[0] * (k % cols) as f32,
+                    origin[1] + step[1] * (k / cols) as f32,
+                ];
+                let id = fs.len() as u32;
+                fs.push(partial(id, at, body, 0..FRAMES));
+            }
         }
         fs.extend(extra);
         let mut b = TrackSetBuilder::new(TrackHeader::new(640, 480, "bridge"));
