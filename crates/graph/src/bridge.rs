@@ -177,7 +177,7 @@ fn carry(m: &[f64; 4], u: [f64; 2]) -> [f32; 2] {
 }
 
 /// The whole trajectory of a track seen over `span` from frame `first`, carried by its group
-/// (steps 2–4 of the module's rule), or `None`.
+/// (steps 2–5 of the module's rule), or `None`.
 fn bridge_one(
     complete: &[FeatureTrack],
     first: usize,

@@ -163,9 +163,9 @@ pub struct GraphParams {
     pub max_tolerance_fraction: f32,
     /// Complete the partial tracks that one rigid group of complete tracks carries (see
     /// [`bridge`]): off, the paper's rule (complete tracks only). On, it gives the pocket knife's
-    /// occluded saw its body in 5 more trials of 30 but costs 5 of the paper's 150 trials (a
-    /// drifting group of a link's features gains bridged members and becomes a body of its own;
-    /// `docs/results.md`).
+    /// occluded saw its body in 5 more trials of 30 (and loses one), but costs 7 of the paper's
+    /// 150 trials: a drifting group of a link's features gains bridged members and becomes a
+    /// body of its own (`docs/results.md`, "Bridging partial tracks").
     #[serde(default)]
     pub bridge: bool,
 }
