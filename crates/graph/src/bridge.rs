@@ -89,7 +89,8 @@ pub fn bridge_tracks(
                 .iter()
                 .map(|p| (p[0] - p0[0]).hypot(p[1] - p0[1]))
                 .fold(0.0f32, f32::max);
-            if !(travel >= min_travel) {
+            // (Positions are finite: the tracks reader refuses others.)
+            if travel < min_travel {
                 return None;
             }
             let positions = bridge_one(complete, first, span, frames, tolerance_px)?;
