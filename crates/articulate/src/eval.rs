@@ -203,9 +203,7 @@ pub fn trial(
         Some(task) if score.structure_correct && task.all_joints => {
             let targets = EvalTask::all_targets(&out.model);
             let last = frames.last().unwrap_or(&frames[0]);
-            // A run that cannot start (no joint, a plan error) leaves no loops: the row counts
-            // it as failed.
-            if let Ok(done) = reach_joints(
+            joint_tasks = match reach_joints(
                 &mut scene,
                 &frames[0],
                 last,
@@ -214,14 +212,25 @@ pub fn trial(
                 &targets,
                 &TaskParams::default(),
             ) {
-                joint_tasks = done
+                Ok(done) => done
                     .into_iter()
                     .map(|mut j| {
                         j.outcome.frames = Vec::new();
                         j
                     })
-                    .collect();
-            }
+                    .collect(),
+                // The loops could not start (a target the model cannot take, a plan error):
+                // every joint fails with the reason, and the row counts the trial as failed.
+                Err(e) => targets
+                    .iter()
+                    .map(|&(joint, target)| crate::task::JointOutcome {
+                        joint,
+                        outcome: TaskOutcome::failed(target, e.to_string()),
+                        final_true: None,
+                        predicted_bodies: Vec::new(),
+                    })
+                    .collect(),
+            };
         }
         Some(task) if score.structure_correct => {
             let target = task.target_for(&out.model);

@@ -1090,7 +1090,8 @@ fn reach_revolute(
             // Measured; after an open-loop push it is only the command's prediction (a
             // quasi-static push turns a link by what friction and the lever allow, not by what
             // was commanded: on the pocket knife's blade 3-11 degrees off), which is not
-            // reaching the target.
+            // reaching the target. (An angle's areas are looked for about the features'
+            // predicted positions, so they do not measure that push either.)
             reached = !last_open_loop;
             if last_open_loop {
                 reason = Some(UNMEASURED_END.into());
