@@ -887,6 +887,25 @@ const BOTH_STALL: &str = "the joint does not move when either link is pushed (jo
 const UNMEASURED_END: &str = "the target is where the last push was commanded to bring the joint: \
      the manipulator covered the pushed link, so that push's effect was not measured";
 
+/// Whether a loop whose configuration is `within` the tolerance of its target has reached it, and
+/// why not. After an open-loop push the configuration is only the command's prediction (a
+/// quasi-static push moves a link by what friction and the lever allow, not by what was
+/// commanded: on the pocket knife's blade 3-11 degrees off), which is not reaching the target.
+/// (An angle's areas are looked for about the features' predicted positions, so they do not
+/// measure that push either.)
+fn arrival(within: bool, last_open_loop: bool, max_rounds: u32) -> (bool, Option<String>) {
+    match (within, last_open_loop) {
+        (true, false) => (true, None),
+        (true, true) => (false, Some(UNMEASURED_END.into())),
+        (false, _) => (
+            false,
+            Some(format!(
+                "not within tolerance after {max_rounds} pushes (joint limit?)"
+            )),
+        ),
+    }
+}
+
 /// Run the closed loop on `scene`, which has just recorded the exploration the model was learned
 /// from; `first_frame` is that exploration's first frame (the links' areas are found from their
 /// motion since).
@@ -1087,15 +1106,7 @@ fn reach_revolute(
             }
         };
         if push.displacement.abs() <= params.tolerance_rad {
-            // Measured; after an open-loop push it is only the command's prediction (a
-            // quasi-static push turns a link by what friction and the lever allow, not by what
-            // was commanded: on the pocket knife's blade 3-11 degrees off), which is not
-            // reaching the target. (An angle's areas are looked for about the features'
-            // predicted positions, so they do not measure that push either.)
-            reached = !last_open_loop;
-            if last_open_loop {
-                reason = Some(UNMEASURED_END.into());
-            }
+            (reached, reason) = arrival(true, last_open_loop, params.max_rounds);
             break;
         }
         // The manipulator touches whichever link is under the contact point. A feature is a
@@ -1205,13 +1216,8 @@ fn reach_revolute(
     let measured = configuration(&state, &shapes, swapped)?;
     if !reached && reason.is_none() {
         // The last push may have arrived.
-        reached = (target_rad - measured).abs() <= params.tolerance_rad;
-        if !reached {
-            reason = Some(format!(
-                "not within tolerance after {} pushes (joint limit?)",
-                params.max_rounds
-            ));
-        }
+        let within = (target_rad - measured).abs() <= params.tolerance_rad;
+        (reached, reason) = arrival(within, last_open_loop, params.max_rounds);
     }
     let truth = scene.truth();
     // The true joint: the one whose links lie under the two bodies' features now.
@@ -1771,11 +1777,13 @@ pub fn reach_slide_from(
     // since the joint last moved.
     let mut stalled_at: Vec<[f64; 2]> = Vec::new();
     let mut given_up = 0;
+    // Whether the last push was open loop (its effect taken as commanded).
+    let mut last_open_loop = false;
     let mut rescued = 0u32;
     for _round in 0..params.max_rounds {
         let current = state.slide_now()?;
         if (target - current).abs() <= params.tolerance_px {
-            reached = true;
+            (reached, reason) = arrival(true, last_open_loop, params.max_rounds);
             break;
         }
         // The slide is the child's displacement relative to the parent along u, which is also
@@ -1856,6 +1864,7 @@ pub fn reach_slide_from(
         let clear = 2.0 * params.tolerance_px;
         let measured = joint_motion(slides, needed, moved_command, clear, params.stall_fraction);
         let open_loop = measured.is_none();
+        last_open_loop = open_loop;
         if open_loop {
             open_loop_pushes += 1;
         }
@@ -1920,13 +1929,8 @@ pub fn reach_slide_from(
     let measured = state.slide_now()?;
     if !reached && reason.is_none() {
         // The last push may have arrived.
-        reached = (target - measured).abs() <= params.tolerance_px;
-        if !reached {
-            reason = Some(format!(
-                "not within tolerance after {} pushes (joint limit?)",
-                params.max_rounds
-            ));
-        }
+        let within = (target - measured).abs() <= params.tolerance_px;
+        (reached, reason) = arrival(within, last_open_loop, params.max_rounds);
     }
     let truth = scene.truth();
     let k = truth.frame_count - 1;
