@@ -296,6 +296,8 @@ def accuracy(truth, record, pairs):
     valid = tr[:, 0, 2] > 0.5
     last = len(rec) - 1
     seen_last = valid & (tr[:, last, 2] > 0.5)
+    # Seen in every frame: a tracker without re-identification can keep these to the end.
+    always = valid & np.all(tr[:, :, 2] > 0.5, axis=1)
     ok_last = rec[last, :, 2] == 0
     err_last = np.hypot(rec[last, :, 0] - tr[:, last, 0], rec[last, :, 1] - tr[:, last, 1])
     e60 = err_last[seen_last & ok_last]
@@ -320,6 +322,10 @@ def accuracy(truth, record, pairs):
         "kept": float(ok_last[seen_last].mean()) if seen_last.any() else float("nan"),
         "kept_good": float((ok_last & (err_last <= GROSS_PX))[seen_last].mean()) if seen_last.any() else float("nan"),
         "seen_last": int(seen_last.sum()),
+        "always": int(always.sum()),
+        "kept_always": float(ok_last[always].mean()) if always.any() else float("nan"),
+        "kept_always_1px": float((ok_last & (err_last <= 1.0))[always].mean()) if always.any() else float("nan"),
+        "kept_always_5px": float((ok_last & (err_last <= GROSS_PX))[always].mean()) if always.any() else float("nan"),
         "gross": int(gross),
         "hidden": int(hidden),
     }
@@ -368,7 +374,7 @@ def main():
     d, g, maps = photo_sequence(photo_path(args.photo))
     seqs.append(("photo-affine", d, g, maps))
 
-    keys = ["ours1", "ours_cvwork", "ours_monitor", "oursN", "cv_plain", "cv_pyr", "det_ours", "det_cv"]
+    keys = ["ours1", "ours_cvwork", "ours_monitor", "ours_nopredict", "oursN", "cv_plain", "cv_pyr", "det_ours", "det_cv"]
     ms, acc = {}, {}
     threads_n = None
     for name, d, frames, maps in seqs:
@@ -411,6 +417,7 @@ def main():
             timing["ours_cvwork"] += ours("opencv", 1)["step_cpu_s"][0]
             mon = ours("nomonitor", 1)
             timing["ours_monitor"] += mon["step_cpu_s"][0]
+            timing["ours_nopredict"] += ours("nopredict", 1)["step_cpu_s"][0]
             mon_rec = mon["frames"]
             on = ours("default", 0)
             timing["oursN"] += on["step_s"][0]
@@ -450,6 +457,7 @@ def main():
         ("ours, default (FB check, rigid refinement), 1 thread", "ours1", "track"),
         ("ours, OpenCV's work (no FB check, no rigid refinement), 1 thread", "ours_cvwork", "track"),
         ("ours, default without appearance monitoring, 1 thread", "ours_monitor", "track"),
+        ("ours, default without motion prediction, 1 thread", "ours_nopredict", "track"),
         (f"ours, default, {threads_n} threads (rayon)", "oursN", "track"),
         ("detection: OpenCV goodFeaturesToTrack", "det_cv", None),
         ("detection: ours detect_features, 1 thread", "det_ours", "detect"),
@@ -482,6 +490,15 @@ def main():
     table(md, hdr, rows)
     print(f"\n(kept: of the {', '.join(str(acc[n]['ours']['seen_last']) for n in names)} points seen in the last "
           "frame, those still tracked there; within 5 px: and no more than 5 px from their truth there)")
+    print("\nPoints seen in every frame (nothing ever covered them), in the last frame:\n")
+    hdr = ["sequence", "tracker", "points", "kept", "kept within 1 px", "kept within 5 px"]
+    rows = []
+    for name in acc:
+        for who in ["OpenCV", "ours", "ours, no monitoring"]:
+            a = acc[name][who]
+            rows.append([name, who, str(a["always"]), f"{100 * a['kept_always']:.1f} %",
+                         f"{100 * a['kept_always_1px']:.1f} %", f"{100 * a['kept_always_5px']:.1f} %"])
+    table(md, hdr, rows)
     with open(os.path.join(WORK, "summary.json"), "w") as f:
         json.dump({"machine": machine(), "opencv": cv2.__version__, "ms": ms, "accuracy": acc}, f, indent=1)
 

@@ -75,6 +75,12 @@ pub struct TrackArgs {
     /// docs/benchmarks.md).
     #[arg(long)]
     pub no_monitor: bool,
+    /// Start every feature at no motion on the full pyramid, as OpenCV does. By default a feature
+    /// starts where its last motion predicts it, on the two finest levels, and falls back to the
+    /// full pyramid when that attempt fails (about a fifth less time, and on the simulated scissors
+    /// more points kept within 5 px: docs/benchmarks.md).
+    #[arg(long)]
+    pub no_predict: bool,
     /// Track only the scene's features, without the focus pass that adds features where the
     /// first pass saw motion (the focus pass reads the frames twice, so stdin never has it).
     #[arg(long)]

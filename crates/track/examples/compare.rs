@@ -99,10 +99,11 @@ fn pool(threads: usize) -> Res<rayon::ThreadPool> {
 }
 
 /// The tracker's parameters: `default`, or `opencv` (the work OpenCV's calcOpticalFlowPyrLK does:
-/// no forward-backward check, no rigid refinement; the residual and correlation tests stay, they
-/// cost one pass over the window), `nofb`, `norigid`, `nonoise` (the correlation test without its
-/// noise correction), `nomonitor` (the default without appearance monitoring,
-/// `TrackerParams::min_appearance_correlation`).
+/// every point from no motion on the full pyramid, no forward-backward check, no rigid refinement;
+/// the residual and correlation tests stay, they cost one pass over the window), `nofb`,
+/// `norigid`, `nonoise` (the correlation test without its noise correction), `nomonitor` (the
+/// default without appearance monitoring, `TrackerParams::min_appearance_correlation`),
+/// `nopredict` (the default without motion prediction, `TrackerParams::predict_motion`).
 fn config(name: &str) -> Res<TrackerParams> {
     let d = TrackerParams::default();
     Ok(match name {
@@ -111,6 +112,7 @@ fn config(name: &str) -> Res<TrackerParams> {
             fb_threshold: None,
             rotation_refinement: false,
             min_appearance_correlation: None,
+            predict_motion: false,
             ..d
         },
         "nofb" => TrackerParams {
@@ -129,9 +131,13 @@ fn config(name: &str) -> Res<TrackerParams> {
             min_appearance_correlation: None,
             ..d
         },
+        "nopredict" => TrackerParams {
+            predict_motion: false,
+            ..d
+        },
         _ => {
             return Err(format!(
-                "unknown --config {name:?} (default, opencv, nofb, norigid, nonoise, nomonitor)"
+                "unknown --config {name:?} (default, opencv, nofb, norigid, nonoise, nomonitor, nopredict)"
             ))
         }
     })

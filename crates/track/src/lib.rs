@@ -20,7 +20,9 @@
 //!   computed with the inverse compositional algorithm of Baker & Matthews ("Lucas-Kanade 20 years
 //!   on", IJCV 2004): the template and its spatial gradient matrix are interpolated once per
 //!   feature and level, each iteration only samples the next frame. Optional gain and bias
-//!   compensation of the residual handles lighting drift.
+//!   compensation of the residual handles lighting drift. Each feature starts where its last
+//!   motion predicts it, on the two finest levels, and falls back to the full pyramid from no
+//!   motion when that attempt fails a test ([`TrackerParams::predict_motion`]).
 //! - Failure detection: window out of the image, minimum eigenvalue of the spatial gradient matrix
 //!   below OpenCV's `minEigThreshold`, residual too large or correlation too low after convergence
 //!   (occlusion; the correlation corrected for the frames' noise, Spearman's correction for
@@ -196,6 +198,11 @@ pub struct TrackerParams {
     /// Forward–backward check: track back to the previous frame and drop the feature when the round
     /// trip misses its start by more than this many pixels: `Some(1.0)`; `None` turns it off.
     pub fb_threshold: Option<f32>,
+    /// Start each feature where its last motion predicts it, on the two finest pyramid levels, and
+    /// fall back to the full pyramid from no motion when that fails any test: on. Off, every
+    /// feature starts at no motion on the full pyramid, as OpenCV's `calcOpticalFlowPyrLK` does
+    /// without `OPTFLOW_USE_INITIAL_FLOW`.
+    pub predict_motion: bool,
     /// Compensate gain and bias of the window's intensities in the residual (lighting drift): on.
     pub illumination: bool,
     /// After the translational estimate, refine each point with a rigid (rotation + translation)
@@ -240,6 +247,7 @@ impl Default for TrackerParams {
             min_appearance_correlation: Some(0.7),
             noise_sigma: None,
             fb_threshold: Some(1.0),
+            predict_motion: true,
             illumination: true,
             rotation_refinement: true,
             max_gain: 2.0,
@@ -547,6 +555,10 @@ pub struct Tracker {
     next: Pyramid,
     ids: Vec<u32>,
     pos: Vec<[f32; 2]>,
+    /// Each alive feature's motion over its last step (pixels; zero for a feature not yet
+    /// tracked, and filled with zeros for features added since the last step): the prediction
+    /// [`track_feature`] starts from.
+    motion: Vec<[f32; 2]>,
     /// Each alive feature's appearance at detection (`None` at the image's edge, or when
     /// monitoring is off: not monitored).
     refs: Vec<Option<monitor::Reference>>,
@@ -611,14 +623,24 @@ fn fb_levels(moved: f32) -> usize {
     levels
 }
 
-/// Pyramid levels of the second attempt at a feature the full pyramid lost (see [`track_feature`]).
+/// Pyramid levels of the second attempt at a feature the full pyramid lost (see [`track_feature`]),
+/// and of the first attempt from the predicted position.
 const RETRY_LEVELS: usize = 2;
 
 /// Track one feature from `prev` to `next`; the status and the new position (the old one when lost).
 ///
+/// The first attempt starts where the feature's last motion (`motion`, pixels per frame; zero for a
+/// feature not yet tracked) predicts it, on the finest [`RETRY_LEVELS`] levels alone: a point
+/// moving as it did, or still, is found there without the coarse levels (half the templates and
+/// iterations of the full pyramid). It faces every test of the full attempt, and when it fails the
+/// feature is tracked as if it had no prediction: the full pyramid from no motion, the result of
+/// which stands (a change of motion larger than the two levels reach, a feature that is really
+/// lost). The forward–backward check always starts from no motion, so a prediction cannot make the
+/// check agree with itself.
+///
 /// A feature whose window no longer matches after the full pyramid (residual or correlation test:
-/// `Diverged`) is tried once more on the finest [`RETRY_LEVELS`] levels alone. At the coarse
-/// levels the window spans many times its size, and a strong edge moving nearby -- the
+/// `Diverged`) is tried once more on the finest [`RETRY_LEVELS`] levels alone from no motion. At the
+/// coarse levels the window spans many times its size, and a strong edge moving nearby -- the
 /// manipulator's dark fingertip arriving beside a still link -- can drag the coarse estimate away
 /// from a point that barely moved, which the finer levels then cannot recover; the short pyramid
 /// starts at the point and sees only its own neighbourhood. The second attempt faces the same
@@ -626,32 +648,55 @@ const RETRY_LEVELS: usize = 2;
 /// there the two directions disagree about a window that did match, which a shorter pyramid does
 /// not resolve (retrying those too kept more points but made more gross and hidden ones:
 /// `docs/benchmarks.md`).
+#[allow(clippy::too_many_arguments)]
 fn track_feature(
     prev: &Pyramid,
     next: &Pyramid,
     p: [f32; 2],
+    motion: [f32; 2],
     params: &TrackerParams,
     cfg: &LkConfig,
     size: (f32, f32),
     scratch: &mut Scratch,
 ) -> (Status, [f32; 2], f32) {
-    let first = track_feature_on(prev, next, p, params, cfg, size, scratch, usize::MAX);
-    if !matches!(first.0, Status::Diverged) || prev.n.min(next.n) <= RETRY_LEVELS {
+    let short = prev.n.min(next.n) > RETRY_LEVELS;
+    let still = motion == [0.0, 0.0];
+    if short && params.predict_motion {
+        let start = [p[0] + motion[0], p[1] + motion[1]];
+        let predicted = track_feature_on(
+            prev,
+            next,
+            p,
+            start,
+            params,
+            cfg,
+            size,
+            scratch,
+            RETRY_LEVELS,
+        );
+        if predicted.0 == Status::Tracked {
+            return predicted;
+        }
+    }
+    let first = track_feature_on(prev, next, p, p, params, cfg, size, scratch, usize::MAX);
+    // Without a prediction the first attempt was already the short pyramid from no motion.
+    if !matches!(first.0, Status::Diverged) || !short || (still && params.predict_motion) {
         return first;
     }
-    match track_feature_on(prev, next, p, params, cfg, size, scratch, RETRY_LEVELS) {
+    match track_feature_on(prev, next, p, p, params, cfg, size, scratch, RETRY_LEVELS) {
         retry @ (Status::Tracked, _, _) => retry,
         _ => first,
     }
 }
 
-/// [`track_feature`] on at most `max_levels` pyramid levels; also the turn the rigid refinement
-/// measured (0 without it).
+/// [`track_feature`] from `start` (level-0 coordinates in `next`) on at most `max_levels` pyramid
+/// levels; also the turn the rigid refinement measured (0 without it).
 #[allow(clippy::too_many_arguments)]
 fn track_feature_on(
     prev: &Pyramid,
     next: &Pyramid,
     p: [f32; 2],
+    start: [f32; 2],
     params: &TrackerParams,
     cfg: &LkConfig,
     size: (f32, f32),
@@ -660,7 +705,7 @@ fn track_feature_on(
 ) -> (Status, [f32; 2], f32) {
     let (w, joint) = (&mut scratch.window, &mut scratch.joint);
     let mut turn = 0.0f32;
-    let pos = match lk::track_point(prev, next, p, cfg, w, joint, true, max_levels) {
+    let pos = match lk::track_point(prev, next, p, start, cfg, w, joint, true, max_levels) {
         Lk::Outside => return (Status::OutOfView, p, 0.0),
         Lk::LowTexture => return (Status::LowTexture, p, 0.0),
         Lk::NonFinite => return (Status::Diverged, p, 0.0),
@@ -707,7 +752,7 @@ fn track_feature_on(
         // The backward pass starts, as the forward one, from no motion, and needs only the levels
         // that reach the motion the forward pass found (a still feature: the finest level alone).
         let levels = fb_levels((pos[0] - p[0]).hypot(pos[1] - p[1]));
-        match lk::track_point(next, prev, pos, cfg, w, joint, false, levels) {
+        match lk::track_point(next, prev, pos, pos, cfg, w, joint, false, levels) {
             Lk::Found { pos: back, .. }
                 if (back[0] - p[0]).powi(2) + (back[1] - p[1]).powi(2) <= thr * thr => {}
             // The window has no texture left in the new frame.
@@ -773,6 +818,7 @@ impl Tracker {
             next: Pyramid::default(),
             ids: Vec::new(),
             pos: Vec::new(),
+            motion: Vec::new(),
             refs: Vec::new(),
             results: Vec::new(),
             sorted: Vec::new(),
@@ -858,7 +904,8 @@ impl Tracker {
         // tracked one after the other while their pixels are in cache. Results do not depend on it.
         self.order.clear();
         self.order.extend(0..self.pos.len() as u32);
-        let pos = &self.pos;
+        self.motion.resize(self.pos.len(), [0.0; 2]);
+        let (pos, motion) = (&self.pos, &self.motion);
         let key = |i: &u32| {
             let p = pos[*i as usize];
             ((p[1].max(0.0) as u32) / 16, p[0].max(0.0) as u32, *i)
@@ -883,7 +930,8 @@ impl Tracker {
                 .map(|&i| {
                     let slot = rayon::current_thread_index().unwrap_or(0) % pool.len();
                     let mut w = pool[slot].lock().unwrap_or_else(|e| e.into_inner());
-                    track_feature(prev, next, pos[i as usize], params, cfg, size, &mut w)
+                    let i = i as usize;
+                    track_feature(prev, next, pos[i], motion[i], params, cfg, size, &mut w)
                 })
                 .collect_into_vec(&mut self.sorted);
         } else {
@@ -893,6 +941,7 @@ impl Tracker {
                     prev,
                     next,
                     pos[i as usize],
+                    motion[i as usize],
                     params,
                     cfg,
                     size,
@@ -940,6 +989,8 @@ impl Tracker {
                     .points
                     .push(TrackPoint::tracked(id, pos[0], pos[1]));
                 self.ids[keep] = id;
+                let old = self.pos[i];
+                self.motion[keep] = [pos[0] - old[0], pos[1] - old[1]];
                 self.pos[keep] = pos;
                 self.refs.swap(keep, i);
                 keep += 1;
@@ -957,6 +1008,7 @@ impl Tracker {
         }
         self.ids.truncate(keep);
         self.pos.truncate(keep);
+        self.motion.truncate(keep);
         self.refs.truncate(keep);
 
         let mut detected = 0;

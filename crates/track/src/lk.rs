@@ -773,14 +773,16 @@ pub(crate) enum Lk {
     NonFinite,
 }
 
-/// Track `p` (level-0 coordinates in `from`) into `to`, starting from the same position, on at
-/// most `max_levels` levels of the pyramids (at least one).
+/// Track `p` (level-0 coordinates in `from`) into `to`, starting from `start` (level-0
+/// coordinates in `to`: `p` itself for no motion), on at most `max_levels` levels of the pyramids
+/// (at least one).
 /// With `want_residual` the residual and correlation are computed at the end (else reported as 0, 1).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn track_point(
     from: &Pyramid,
     to: &Pyramid,
     p: [f32; 2],
+    start: [f32; 2],
     cfg: &LkConfig,
     w: &mut Window,
     joint: &mut Vec<f32>,
@@ -790,7 +792,7 @@ pub(crate) fn track_point(
     let n = from.n.min(to.n).min(max_levels).max(1);
     let top = n - 1;
     let scale = 1.0 / (1u32 << top) as f32;
-    let mut q = [p[0] * scale, p[1] * scale];
+    let mut q = [start[0] * scale, start[1] * scale];
     w.level0 = None;
     for l in (0..n).rev() {
         if l < top {

@@ -33,6 +33,7 @@ impl Tracker {
         t.record.points.clear();
         t.ids.clear();
         t.pos.clear();
+        t.motion.clear();
         t.refs.clear();
         for c in t.cell_target.iter_mut() {
             *c = 0;

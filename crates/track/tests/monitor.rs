@@ -1,6 +1,8 @@
-//! Appearance monitoring (`TrackerParams::min_appearance_correlation`, on by default) against the
-//! simulator's ground truth: on a simulated push it loses points that ended far from their surface, and keeps
-//! nearly all that ended on it.
+//! Two of the tracker's defaults against the simulator's ground truth. Appearance monitoring
+//! (`TrackerParams::min_appearance_correlation`): on a simulated push it loses points that ended far
+//! from their surface, and keeps nearly all that ended on it. Motion prediction
+//! (`TrackerParams::predict_motion`): it keeps at least as many points on their surface as starting
+//! every point at no motion on the full pyramid, and drags no more away.
 
 use articulate_sim::{Scene, SceneSpec};
 use articulate_track::{GrayImage, Tracker, TrackerParams};
@@ -66,6 +68,50 @@ fn monitoring_loses_points_far_from_their_surface_and_keeps_those_on_it() {
         assert!(
             bad_m <= bad_p / 2,
             "{object}: {bad_m} points over 3 px off with monitoring, {bad_p} without"
+        );
+    }
+}
+
+#[test]
+fn motion_prediction_keeps_as_many_points_on_their_surface_and_drags_no_more() {
+    for (object, seed) in [("toy", 1u64), ("scissors", 0), ("stapler", 2)] {
+        let spec = SceneSpec::paper(object).unwrap();
+        let mut scene = Scene::new(&spec, seed).unwrap();
+        let frames: Vec<GrayImage> = scene
+            .explore()
+            .unwrap()
+            .iter()
+            .map(GrayImage::from_rgb8)
+            .collect();
+        let truth = scene.truth();
+        let predicted = end_errors(&frames, &truth, TrackerParams::default());
+        let from_rest = end_errors(
+            &frames,
+            &truth,
+            TrackerParams {
+                predict_motion: false,
+                ..TrackerParams::default()
+            },
+        );
+        let count = |v: &[f64], f: &dyn Fn(f64) -> bool| v.iter().filter(|&&e| f(e)).count();
+        let (good_p, good_r) = (
+            count(&predicted, &|e| e <= 1.0),
+            count(&from_rest, &|e| e <= 1.0),
+        );
+        let (bad_p, bad_r) = (
+            count(&predicted, &|e| e > 3.0),
+            count(&from_rest, &|e| e > 3.0),
+        );
+        eprintln!(
+            "{object} seed {seed}: within 1 px {good_r} -> {good_p}, over 3 px {bad_r} -> {bad_p} (no prediction -> prediction)"
+        );
+        assert!(
+            good_p >= good_r,
+            "{object}: {good_p} points within 1 px with prediction, {good_r} without"
+        );
+        assert!(
+            bad_p <= bad_r,
+            "{object}: {bad_p} points over 3 px off with prediction, {bad_r} without"
         );
     }
 }

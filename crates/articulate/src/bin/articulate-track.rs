@@ -42,6 +42,7 @@ fn run(args: Args) -> Result<(), CliError> {
     let mut params = TrackerParams {
         max_features: args.max_features,
         redetect: args.redetect,
+        predict_motion: !args.no_predict,
         ..TrackerParams::default()
     };
     if args.no_monitor {
