@@ -11,7 +11,8 @@
 
 //!
 //! Cost: the response is computed one row at a time (Scharr, the three products, their box sums
-//! in a ring of `block_size` rows), so everything but the response image stays in cache; the loops
+//! in a ring of `block_size` rows; for the default block of 3 each sum is one pass, the vertical
+//! one fused with the eigenvalue), so everything but the response image stays in cache; the loops
 //! are plain element-wise code compiled for AVX2 when the processor has it (`avx2_method!`);
 //! the local maxima are found with whole-row maxima, and candidates are sorted as packed 64-bit
 //! keys.
@@ -171,6 +172,18 @@ impl Occupancy {
     }
 }
 
+/// The smaller eigenvalue of the structure tensor `[a b; b c]`: non-finite (never for finite
+/// images) and rounding below zero both give 0.
+#[inline(always)]
+fn min_eigenvalue(a: f32, b: f32, c: f32) -> f32 {
+    let l = ((a + c) - ((a - c) * (a - c) + 4.0 * b * b).sqrt()) * 0.5;
+    if l > 0.0 && l < f32::INFINITY {
+        l
+    } else {
+        0.0
+    }
+}
+
 impl Detector {
     // Minimum-eigenvalue response of every pixel of `l0` (row-major, `w x h`).
     avx2_method!(response => response_body(l0: &Level, block: usize));
@@ -209,6 +222,14 @@ impl Detector {
             let slot = (j % block) * w;
             for k in 0..3 {
                 let (p, out) = (&self.prod[k], &mut self.ring[k][slot..slot + w]);
+                if block == 3 {
+                    // The default block in one pass (the general form below makes three).
+                    let (p0, p1, p2) = (&p[..w], &p[1..w + 1], &p[2..w + 2]);
+                    for ((o, &x0), (&x1, &x2)) in out.iter_mut().zip(p0).zip(p1.iter().zip(p2)) {
+                        *o = x0 + x1 + x2;
+                    }
+                    continue;
+                }
                 out.copy_from_slice(&p[..w]);
                 for i in 1..block {
                     for (o, &v) in out.iter_mut().zip(&p[i..i + w]) {
@@ -221,6 +242,21 @@ impl Detector {
                 continue;
             }
             let y = j + 1 - block;
+            if block == 3 {
+                // The ring's three rows summed and the eigenvalue taken in one pass.
+                let [r0, r1, r2] = &self.ring;
+                let (a0, a1, a2) = (&r0[..w], &r0[w..2 * w], &r0[2 * w..3 * w]);
+                let (b0, b1, b2) = (&r1[..w], &r1[w..2 * w], &r1[2 * w..3 * w]);
+                let (c0, c1, c2) = (&r2[..w], &r2[w..2 * w], &r2[2 * w..3 * w]);
+                let out = &mut self.resp[y * w..(y + 1) * w];
+                let rows = a0.iter().zip(a1).zip(a2).zip(b0.iter().zip(b1).zip(b2));
+                for ((o, (((&a0, &a1), &a2), ((&b0, &b1), &b2))), ((&c0, &c1), &c2)) in
+                    out.iter_mut().zip(rows).zip(c0.iter().zip(c1).zip(c2))
+                {
+                    *o = min_eigenvalue(a0 + a1 + a2, b0 + b1 + b2, c0 + c1 + c2);
+                }
+                continue;
+            }
             let [sa, sb, sc] = &mut self.acc;
             let (sa, sb, sc) = (&mut sa[..w], &mut sb[..w], &mut sc[..w]);
             sa.copy_from_slice(&self.ring[0][..w]);
@@ -240,9 +276,7 @@ impl Detector {
             }
             let out = &mut self.resp[y * w..(y + 1) * w];
             for (((o, &a), &b), &c) in out.iter_mut().zip(&*sa).zip(&*sb).zip(&*sc) {
-                let l = ((a + c) - ((a - c) * (a - c) + 4.0 * b * b).sqrt()) * 0.5;
-                // Non-finite (never for finite images) and rounding below zero both give 0.
-                *o = if l > 0.0 && l < f32::INFINITY { l } else { 0.0 };
+                *o = min_eigenvalue(a, b, c);
             }
         }
     }
@@ -381,5 +415,65 @@ impl Detector {
             }
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pyramid::Pyramid;
+    use crate::GrayImage;
+
+    /// The response by its definition, one pixel at a time in f64: Scharr gradients of the padded
+    /// level, their products summed over the block, the smaller eigenvalue.
+    fn reference(l0: &Level, x: usize, y: usize, block: usize) -> f64 {
+        let at = |x: isize, y: isize| {
+            let i = (y + l0.pad as isize) as usize * l0.stride + (x + l0.pad as isize) as usize;
+            l0.img[i] as f64
+        };
+        let rb = (block / 2) as isize;
+        let (mut a, mut b, mut c) = (0.0, 0.0, 0.0);
+        for dy in -rb..=rb {
+            for dx in -rb..=rb {
+                let (u, v) = (x as isize + dx, y as isize + dy);
+                let gx = (3.0
+                    * (at(u + 1, v - 1) - at(u - 1, v - 1) + at(u + 1, v + 1) - at(u - 1, v + 1))
+                    + 10.0 * (at(u + 1, v) - at(u - 1, v)))
+                    / 32.0;
+                let gy = (3.0
+                    * (at(u - 1, v + 1) - at(u - 1, v - 1) + at(u + 1, v + 1) - at(u + 1, v - 1))
+                    + 10.0 * (at(u, v + 1) - at(u, v - 1)))
+                    / 32.0;
+                a += gx * gx;
+                b += gx * gy;
+                c += gy * gy;
+            }
+        }
+        (((a + c) - ((a - c) * (a - c) + 4.0 * b * b).sqrt()) * 0.5).max(0.0)
+    }
+
+    #[test]
+    fn the_response_is_the_structure_tensors_smaller_eigenvalue_for_every_block() {
+        // A texture with corners everywhere, and its image edge (replicated border) included.
+        let img = GrayImage::from_fn(53, 41, |x, y| {
+            let (x, y) = (x as f32, y as f32);
+            128.0 + 60.0 * (0.37 * x).sin() * (0.23 * y + 0.5).cos() + 20.0 * (0.11 * x * y).sin()
+        });
+        for block in [3usize, 5, 7] {
+            let mut pyr = Pyramid::default();
+            pyr.build(&img, 1, block / 2 + 2);
+            let l0 = &pyr.levels[0];
+            let mut d = Detector::default();
+            d.response(l0, block);
+            let mut worst = 0.0f64;
+            for y in 0..l0.h {
+                for x in 0..l0.w {
+                    let want = reference(l0, x, y, block);
+                    let got = d.resp[y * l0.w + x] as f64;
+                    worst = worst.max((got - want).abs() / want.abs().max(1.0));
+                }
+            }
+            assert!(worst < 1e-3, "block {block}: relative error {worst}");
+        }
     }
 }

@@ -1250,17 +1250,44 @@ pub fn detect_features(
 ) -> Result<Vec<[f32; 2]>, TrackError> {
     params.validate()?;
     check_first_frame(params, img)?;
-    // Only the finest level: detection reads nothing else.
-    let mut pyr = Pyramid::default();
-    pyr.build(img, 1, frame_pad(params));
-    let mut window = Window::new(params.window);
-    Ok(initial_detection(
-        params,
-        &params.detect_config(),
-        &pyr.levels[0],
-        &mut Detector::default(),
-        &mut window,
-    ))
+    DETECTION_BUFFERS.with(|cell| {
+        let mut guard = cell.borrow_mut();
+        let buffers = &mut *guard;
+        if buffers
+            .window
+            .as_ref()
+            .is_none_or(|w| w.dims().0 != params.window)
+        {
+            buffers.window = Some(Window::new(params.window));
+        }
+        let (pyr, detector) = (&mut buffers.pyramid, &mut buffers.detector);
+        let window = buffers.window.as_mut().expect("set above");
+        // Only the finest level: detection reads nothing else.
+        pyr.build(img, 1, frame_pad(params));
+        Ok(initial_detection(
+            params,
+            &params.detect_config(),
+            &pyr.levels[0],
+            detector,
+            window,
+        ))
+    })
+}
+
+/// What [`detect_features`] keeps from one call to the next on a thread: its padded copy of the
+/// frame, the detector's response and candidate buffers and a tracking window (several MB for a
+/// 640x480 frame, which fresh allocations would fault in and zero at every call: a third of the
+/// detection's time). Results do not depend on what they held before.
+#[derive(Default)]
+struct DetectionBuffers {
+    pyramid: Pyramid,
+    detector: Detector,
+    window: Option<Window>,
+}
+
+thread_local! {
+    static DETECTION_BUFFERS: std::cell::RefCell<DetectionBuffers> =
+        std::cell::RefCell::new(DetectionBuffers::default());
 }
 
 /// The tracker's pyramid, for benchmarks only (`benches/`): not part of the API.
