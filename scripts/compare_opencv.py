@@ -375,7 +375,7 @@ def main():
     seqs.append(("photo-affine", d, g, maps))
 
     keys = ["ours1", "ours_cvwork", "ours_monitor", "ours_nopredict", "oursN", "cv_plain", "cv_pyr", "det_ours", "det_cv"]
-    ms, acc = {}, {}
+    ms, acc, ratios = {}, {}, {}
     threads_n = None
     for name, d, frames, maps in seqs:
         gray = os.path.join(d, "gray")
@@ -405,8 +405,11 @@ def main():
             with open(out) as f:
                 return json.load(f)
 
-        # Alternately, so that a change of the machine's load touches both sides alike.
+        # Alternately, so that a change of the machine's load touches both sides alike; each
+        # repetition's medians are kept too, for its own ratios.
+        per_rep = {k: [] for k in keys}
         for rep in range(args.reps):
+            seen = {k: len(v) for k, v in timing.items()}
             o = ours("default", 1)
             timing["ours1"] += o["step_cpu_s"][0]
             ours_rec = o["frames"]
@@ -432,7 +435,16 @@ def main():
                 t0 = time.thread_time()
                 cv_detect(frames[0])
                 timing["det_cv"].append(time.thread_time() - t0)
+            for k, v in timing.items():
+                per_rep[k].append(median(v[seen[k]:]))
         ms[name] = {k: 1e3 * median(v) for k, v in timing.items()}
+        # Ratios to the faster OpenCV figure, per repetition (both sides measured within seconds
+        # of each other), then their median: steadier than the ratio of overall medians when the
+        # machine's load changes during the run.
+        cv_best = [min(a, a - b) for a, b in zip(per_rep["cv_plain"], per_rep["cv_pyr"])]
+        ratios[name] = {k: median([x / c for x, c in zip(v, cv_best)]) for k, v in per_rep.items()
+                        if k.startswith("ours")}
+        ratios[name]["det_ours"] = median([a / b for a, b in zip(per_rep["det_ours"], per_rep["det_cv"])])
         ms[name]["cv_reuse"] = ms[name]["cv_plain"] - ms[name]["cv_pyr"]
         pout = os.path.join(d, "ours-pairs.json")
         run([exe, "pairs", "--frames", gray, "--truth", tfile, "--out", pout])
@@ -450,7 +462,8 @@ def main():
     names = [n for n, *_ in seqs]
     print(f"\nmachine: {machine()}; OpenCV {cv2.__version__}, cv2.setNumThreads(1)\n")
     print("Time per frame, ms (median over frames and repetitions; CPU time of the thread, except "
-          "the several-thread row: wall time). Ratios: ours / the faster OpenCV tracking figure.\n")
+          "the several-thread row: wall time). Ratios: ours / the faster OpenCV tracking figure (for "
+          "detection, OpenCV's detection), taken in each repetition, median over repetitions.\n")
     lines = [
         ("OpenCV calcOpticalFlowPyrLK", "cv_plain", None),
         ("OpenCV, previous pyramid kept (estimate)", "cv_reuse", None),
@@ -468,10 +481,8 @@ def main():
         for n in names:
             m = ms[n]
             v = m[key]
-            if kind == "track":
-                row.append(f"{v:.2f} ({v / min(m['cv_plain'], m['cv_reuse']):.2f}x)")
-            elif kind == "detect":
-                row.append(f"{v:.2f} ({v / m['det_cv']:.2f}x)")
+            if kind in ("track", "detect"):
+                row.append(f"{v:.2f} ({ratios[n][key]:.2f}x)")
             else:
                 row.append(f"{v:.2f}")
         rows.append(row)
@@ -500,7 +511,8 @@ def main():
                          f"{100 * a['kept_always_1px']:.1f} %", f"{100 * a['kept_always_5px']:.1f} %"])
     table(md, hdr, rows)
     with open(os.path.join(WORK, "summary.json"), "w") as f:
-        json.dump({"machine": machine(), "opencv": cv2.__version__, "ms": ms, "accuracy": acc}, f, indent=1)
+        json.dump({"machine": machine(), "opencv": cv2.__version__, "ms": ms, "ratios": ratios,
+                   "accuracy": acc}, f, indent=1)
 
 
 if __name__ == "__main__":
