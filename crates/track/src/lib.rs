@@ -752,9 +752,28 @@ fn track_feature_on(
         // The backward pass starts, as the forward one, from no motion, and needs only the levels
         // that reach the motion the forward pass found (a still feature: the finest level alone).
         let levels = fb_levels((pos[0] - p[0]).hypot(pos[1] - p[1]));
-        match lk::track_point(next, prev, pos, pos, cfg, w, joint, false, levels) {
-            Lk::Found { pos: back, .. }
-                if (back[0] - p[0]).powi(2) + (back[1] - p[1]).powi(2) <= thr * thr => {}
+        let home = |r: &Lk| {
+            matches!(r, Lk::Found { pos: back, .. }
+                if (back[0] - p[0]).powi(2) + (back[1] - p[1]).powi(2) <= thr * thr)
+        };
+        let mut back = lk::track_point(next, prev, pos, pos, cfg, w, joint, false, levels);
+        let predicted = [start[0] - p[0], start[1] - p[1]];
+        // What the backward pass reaches from no motion on every level.
+        let reach = FB_LEVEL_REACH_PX * (1u32 << (prev.n.min(next.n).max(1) - 1)) as f32;
+        if !home(&back)
+            && !matches!(back, Lk::LowTexture)
+            && predicted[0].hypot(predicted[1]) > reach
+        {
+            // A forward pass that started from a prediction beyond that reach gets a backward
+            // pass from the prediction reversed, on as many levels: such a motion (a link turned
+            // while hidden, followed from where it was expected) is then checked as a small one
+            // is. (Below the reach the backward pass from no motion stands alone: a second
+            // chance there made more gross errors on the simulated push.)
+            let reverse = [pos[0] - predicted[0], pos[1] - predicted[1]];
+            back = lk::track_point(next, prev, pos, reverse, cfg, w, joint, false, max_levels);
+        }
+        match back {
+            ref r if home(r) => {}
             // The window has no texture left in the new frame.
             Lk::LowTexture => return (Status::LowTexture, p, 0.0),
             _ => {
