@@ -29,18 +29,28 @@ fn end_errors(
         .collect()
 }
 
+/// The frames (grey) and ground truth of a paper scene's exploratory push.
+fn exploration(object: &str, seed: u64) -> (Vec<GrayImage>, articulate_sim::GroundTruth) {
+    let spec = SceneSpec::paper(object).unwrap();
+    let mut scene = Scene::new(&spec, seed).unwrap();
+    let frames = scene
+        .explore()
+        .unwrap()
+        .iter()
+        .map(GrayImage::from_rgb8)
+        .collect();
+    (frames, scene.truth())
+}
+
+/// How many of `errors` pass `f`.
+fn count(errors: &[f64], f: &dyn Fn(f64) -> bool) -> usize {
+    errors.iter().filter(|&&e| f(e)).count()
+}
+
 #[test]
 fn monitoring_loses_points_far_from_their_surface_and_keeps_those_on_it() {
     for (object, seed) in [("toy", 1u64), ("scissors", 0)] {
-        let spec = SceneSpec::paper(object).unwrap();
-        let mut scene = Scene::new(&spec, seed).unwrap();
-        let frames: Vec<GrayImage> = scene
-            .explore()
-            .unwrap()
-            .iter()
-            .map(GrayImage::from_rgb8)
-            .collect();
-        let truth = scene.truth();
+        let (frames, truth) = exploration(object, seed);
         let plain = end_errors(
             &frames,
             &truth,
@@ -51,7 +61,6 @@ fn monitoring_loses_points_far_from_their_surface_and_keeps_those_on_it() {
         );
         // The default monitors.
         let monitored = end_errors(&frames, &truth, TrackerParams::default());
-        let count = |v: &[f64], f: &dyn Fn(f64) -> bool| v.iter().filter(|&&e| f(e)).count();
         let (good_p, good_m) = (
             count(&plain, &|e| e <= 1.0),
             count(&monitored, &|e| e <= 1.0),
@@ -75,15 +84,7 @@ fn monitoring_loses_points_far_from_their_surface_and_keeps_those_on_it() {
 #[test]
 fn motion_prediction_keeps_as_many_points_on_their_surface_and_drags_no_more() {
     for (object, seed) in [("toy", 1u64), ("scissors", 0), ("stapler", 2)] {
-        let spec = SceneSpec::paper(object).unwrap();
-        let mut scene = Scene::new(&spec, seed).unwrap();
-        let frames: Vec<GrayImage> = scene
-            .explore()
-            .unwrap()
-            .iter()
-            .map(GrayImage::from_rgb8)
-            .collect();
-        let truth = scene.truth();
+        let (frames, truth) = exploration(object, seed);
         let predicted = end_errors(&frames, &truth, TrackerParams::default());
         let from_rest = end_errors(
             &frames,
@@ -93,7 +94,6 @@ fn motion_prediction_keeps_as_many_points_on_their_surface_and_drags_no_more() {
                 ..TrackerParams::default()
             },
         );
-        let count = |v: &[f64], f: &dyn Fn(f64) -> bool| v.iter().filter(|&&e| f(e)).count();
         let (good_p, good_r) = (
             count(&predicted, &|e| e <= 1.0),
             count(&from_rest, &|e| e <= 1.0),
