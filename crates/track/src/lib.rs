@@ -635,8 +635,9 @@ const RETRY_LEVELS: usize = 2;
 /// iterations of the full pyramid). It faces every test of the full attempt, and when it fails the
 /// feature is tracked as if it had no prediction: the full pyramid from no motion, the result of
 /// which stands (a change of motion larger than the two levels reach, a feature that is really
-/// lost). The forward–backward check always starts from no motion, so a prediction cannot make the
-/// check agree with itself.
+/// lost). The forward–backward check starts from no motion (from the prediction reversed only when
+/// the prediction is beyond what the pyramid reaches from no motion), so a prediction does not make
+/// the check agree with itself.
 ///
 /// A feature whose window no longer matches after the full pyramid (residual or correlation test:
 /// `Diverged`) is tried once more on the finest [`RETRY_LEVELS`] levels alone from no motion. At the
@@ -749,8 +750,8 @@ fn track_feature_on(
         }
     };
     if let Some(thr) = params.fb_threshold {
-        // The backward pass starts, as the forward one, from no motion, and needs only the levels
-        // that reach the motion the forward pass found (a still feature: the finest level alone).
+        // The backward pass starts from no motion, and needs only the levels that reach the
+        // motion the forward pass found (a still feature: the finest level alone).
         let levels = fb_levels((pos[0] - p[0]).hypot(pos[1] - p[1]));
         let home = |r: &Lk| {
             matches!(r, Lk::Found { pos: back, .. }
