@@ -121,6 +121,10 @@ pub struct GraphArgs {
     /// (experimental, off by default: docs/results.md, "Bridging partial tracks").
     #[arg(long)]
     pub bridge: bool,
+    /// Also carry the frame-0 features lost before the last frame, as vertices without edges, for
+    /// `articulate-cluster --partial-bodies` (experimental: docs/results.md, "Partial bodies").
+    #[arg(long)]
+    pub partial: bool,
     /// Print timings and figures as JSON on stderr.
     #[arg(long)]
     pub stats: bool,
@@ -157,6 +161,10 @@ pub struct ClusterArgs {
     /// feature of the graph, `body` -1 for noise, (x, y) its frame-0 position in pixels.
     #[arg(long, value_name = "PATH", conflicts_with = "edge_list")]
     pub csv: Option<PathBuf>,
+    /// Found bodies on the graph's partial vertices (`articulate-graph --partial`) where the
+    /// complete tracks leave none (experimental: docs/results.md, "Partial bodies").
+    #[arg(long, conflicts_with = "edge_list")]
+    pub partial_bodies: bool,
     /// Print timings as JSON on stderr.
     #[arg(long)]
     pub stats: bool,

@@ -43,7 +43,8 @@ pub struct Trial {
     pub joint_tasks: Vec<crate::task::JointOutcome>,
 }
 
-/// Per body, its features' trajectories.
+/// Per body, its features' trajectories over the frames the body was observed in (all of them
+/// but for a partial body).
 pub fn body_tracks(joints: &articulate_joints::JointSet) -> Vec<Vec<Vec<[f32; 2]>>> {
     let g = &joints.bodies.graph;
     joints
@@ -51,9 +52,13 @@ pub fn body_tracks(joints: &articulate_joints::JointSet) -> Vec<Vec<Vec<[f32; 2]
         .bodies
         .iter()
         .map(|b| {
+            let observed = (b.observed_frames as usize).max(1);
             b.vertices
                 .iter()
-                .map(|&v| g.features[v as usize].positions.clone())
+                .map(|&v| {
+                    let p = &g.features[v as usize].positions;
+                    p[..observed.min(p.len())].to_vec()
+                })
                 .collect()
         })
         .collect()
@@ -258,7 +263,7 @@ pub fn trial(
     Ok(Trial {
         object: object.into(),
         seed,
-        complete_features: out.joints.bodies.graph.features.len(),
+        complete_features: out.joints.bodies.graph.complete_len(),
         score: Some(score),
         error: None,
         pipeline_s,

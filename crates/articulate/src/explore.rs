@@ -146,7 +146,8 @@ pub fn explore_inputs(
         }
     }
     // Rigid groups of moving features in no body: the clustering's own clusters of them.
-    let moving = articulate_graph::motions(&g.features, g.tolerance.tolerance_px);
+    let moving =
+        articulate_graph::motions(&g.features[..g.complete_len()], g.tolerance.tolerance_px);
     let loose: Vec<u32> = joints
         .bodies
         .noise

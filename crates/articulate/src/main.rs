@@ -202,6 +202,10 @@ enum Command {
         /// experimental).
         #[arg(long)]
         bridge: bool,
+        /// Found partial bodies on features lost before the last frame (`articulate-graph
+        /// --partial | articulate-cluster --partial-bodies`; experimental).
+        #[arg(long)]
+        partial_bodies: bool,
     },
     /// Plan the push that brings a revolute joint of a learned scene to a target angle, or a
     /// prismatic one to a target slide.
@@ -433,7 +437,7 @@ fn summary_lines(out: &pipeline::PipelineOutput) -> String {
     s += &format!(
         "features: {} detected{focus}, {} tracked through all {} frames, {} in bodies, {} discarded as noise\n",
         out.track_summary.features_detected,
-        js.bodies.graph.features.len(),
+        js.bodies.graph.complete_len(),
         js.bodies.graph.frames,
         js.bodies.bodies.iter().map(|b| b.vertices.len()).sum::<usize>(),
         js.bodies.noise.len()
@@ -480,7 +484,8 @@ fn summary_json(
         "features": {
             "detected": out.track_summary.features_detected,
             "focus_added": out.focus.added,
-            "tracked_through_all_frames": js.bodies.graph.features.len(),
+            "tracked_through_all_frames": js.bodies.graph.complete_len(),
+            "partial_tracks": js.bodies.graph.partial.len(),
             "in_bodies": js.bodies.bodies.iter().map(|b| b.vertices.len()).sum::<usize>(),
             "noise": js.bodies.noise.len(),
         },
@@ -941,9 +946,12 @@ fn run(args: Args) -> Result<(), CliError> {
             json,
             all_joints,
             bridge,
+            partial_bodies,
         } => {
             let mut params = PipelineParams::default();
             params.graph.bridge = bridge;
+            params.graph.partial = partial_bodies;
+            params.hcs.partial_bodies = partial_bodies;
             for o in &objects {
                 if !PAPER_OBJECTS.contains(&o.as_str()) {
                     return Err(CliError::Usage(format!(

@@ -166,20 +166,30 @@ pub fn overlay_from_joints(
         let p = g.features[v as usize].positions[k];
         [p[0] as f64, p[1] as f64]
     };
-    let mut o = Overlay::default();
+    let mut o = Overlay {
+        faded: joints.bodies.noise.iter().map(|&v| pos(v, frame)).collect(),
+        ..Overlay::default()
+    };
     for b in &joints.bodies.bodies {
-        o.bodies
-            .push(b.vertices.iter().map(|&v| pos(v, frame)).collect());
+        // A partial body is drawn while it was observed; after that its features, lost, are
+        // faded where they were last seen.
+        let last_seen = (b.observed_frames as usize).saturating_sub(1).min(frame);
+        let points = b.vertices.iter().map(|&v| pos(v, last_seen));
+        if last_seen < frame {
+            o.faded.extend(points);
+            o.bodies.push(Vec::new());
+        } else {
+            o.bodies.push(points.collect());
+        }
         if trails {
             o.trails.push(
                 b.vertices
                     .iter()
-                    .map(|&v| (0..=frame).map(|k| pos(v, k)).collect())
+                    .map(|&v| (0..=last_seen).map(|k| pos(v, k)).collect())
                     .collect(),
             );
         }
     }
-    o.faded = joints.bodies.noise.iter().map(|&v| pos(v, frame)).collect();
     for j in &joints.joints {
         let body = &joints.bodies.bodies[j.bodies[0] as usize];
         let src: Vec<[f64; 2]> = body.vertices.iter().map(|&v| pos(v, 0)).collect();

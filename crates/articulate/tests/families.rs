@@ -129,6 +129,22 @@ fn pocket_knife() {
     assert_eq!(s.revolute_errors_px.len(), 1);
 }
 
+/// Partial bodies (experimental, off by default: `--partial-bodies`, docs/results.md "Partial
+/// bodies"): the pocket knife's saw (seed 10) and a half of the pliers (two-pushes seed 20), which
+/// keep too few complete tracks for a body, get one from the features they lost, and the scene is
+/// right.
+#[test]
+fn partial_bodies_give_covered_links_their_body() {
+    let mut params = PipelineParams::default();
+    params.graph.partial = true;
+    params.hcs.partial_bodies = true;
+    for (family, seed) in [("pocket-knife", 10), ("two-pushes", 20)] {
+        let t = eval::trial(family, seed, &params, None).expect("trial runs");
+        assert!(t.error.is_none(), "{family} seed {seed}: {:?}", t.error);
+        is_correct(family, seed, &t.score.expect("scored"));
+    }
+}
+
 #[test]
 fn caliper() {
     // 29 of 30 right (session 6; seed 6, which took the slide for a revolute joint about a

@@ -109,6 +109,13 @@ pub struct HcsParams {
     /// [`HcsParams::recluster_noise`], a fragment of an existing body (carried by it) or a group
     /// of hinge features (attached to a body) stays noise.
     pub recover_peeled: bool,
+    /// Found bodies on the graph's partial vertices (features lost before the last frame) where
+    /// the complete tracks leave none (see the `partial` module of this crate): off, the paper's
+    /// rule. Experimental: on, it gives the pocket knife's occluded saw its body in 7 more trials
+    /// of 30, but the paper's toy loses 8 of 30 to groups of features the manipulator and its
+    /// shadow dragged along (`docs/results.md`, "Partial bodies").
+    #[serde(default)]
+    pub partial_bodies: bool,
 }
 
 impl Default for HcsParams {
@@ -119,6 +126,7 @@ impl Default for HcsParams {
             drop_drifting: true,
             rigid_cleanup: true,
             recover_peeled: true,
+            partial_bodies: false,
             low_degree_removal: false,
             singleton_adoption: false,
             parallel: true,

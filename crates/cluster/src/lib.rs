@@ -7,7 +7,9 @@
 //! subgraph* (HCS, Hartuv & Shamir 2000): a subgraph of `n` vertices whose edge connectivity exceeds
 //! `n/2`. HCS splits the graph recursively at global minimum cuts until every part is highly
 //! connected, and discards parts of three or fewer features, as the paper does. See [`hcs`](mod@hcs)
-//! for the exact stop rule and why it is not the paper's literal wording.
+//! for the exact stop rule and why it is not the paper's literal wording. Beyond the paper, and off
+//! by default, [`HcsParams::partial_bodies`] founds a body on features lost before the end where the
+//! complete tracks leave none (the `partial` module; [`Body::observed_frames`]).
 //!
 //! Algorithms and sources:
 //! * HCS — E. Hartuv, R. Shamir, *A clustering algorithm based on graph connectivity*, Information
@@ -46,6 +48,7 @@ pub mod mincut;
 pub mod testing;
 
 mod csr;
+mod partial;
 mod rigid;
 
 pub use edgelist::{format_clusters, parse_edge_list, EdgeList};
@@ -58,7 +61,7 @@ use articulate_graph::{DistanceGraph, Motion};
 use serde::{Deserialize, Serialize};
 
 /// Layout version of the bodies file.
-pub const BODIES_VERSION: u16 = 4;
+pub const BODIES_VERSION: u16 = 5;
 
 /// Errors of the cluster stage.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -98,6 +101,10 @@ pub struct Body {
     pub id: u32,
     /// Indices into [`DistanceGraph::features`], sorted ascending.
     pub vertices: Vec<u32>,
+    /// Frames the body was observed in, from frame 0: all of them for a body of complete tracks,
+    /// fewer for a partial body (the `partial` module), whose vertices were all tracked through
+    /// them.
+    pub observed_frames: u32,
 }
 
 /// The bodies file: the distance graph it was computed from (the joint stage needs the
@@ -163,6 +170,23 @@ impl BodySet {
             for &v in &b.vertices {
                 claim(v, &format!("body {k}"))?;
             }
+            let frames = self.graph.frames;
+            if b.observed_frames > frames || (b.observed_frames < frames && b.observed_frames < 2) {
+                return Err(format!(
+                    "body {k} is observed in {} frames of {frames}",
+                    b.observed_frames
+                ));
+            }
+            if let Some(&v) = b
+                .vertices
+                .iter()
+                .find(|&&v| self.graph.observed_frames(v as usize) < b.observed_frames)
+            {
+                return Err(format!(
+                    "vertex {v} of body {k} was tracked in fewer frames than the body's {}",
+                    b.observed_frames
+                ));
+            }
         }
         if !self.noise.windows(2).all(|w| w[0] < w[1]) {
             return Err("noise vertices are not sorted ascending".into());
@@ -214,6 +238,11 @@ pub fn cluster_graph(graph: DistanceGraph, params: &HcsParams) -> Result<BodySet
         ClusterError::InvalidGraph(format!("{} vertices is too many", graph.features.len()))
     })?;
     let mut c = hcs(n, &graph.edges, params)?;
+    // Partial vertices have no edges: HCS left them all as noise. The rules below are the
+    // complete tracks'; the partial vertices come back for `partial_bodies`, then as noise.
+    let complete = graph.complete_len() as u32;
+    let partial_noise: Vec<u32> = c.noise.iter().copied().filter(|&v| v >= complete).collect();
+    c.noise.retain(|&v| v < complete);
     if params.recluster_noise {
         loop {
             if c.noise.len() < params.min_body_features.max(2) as usize {
@@ -271,7 +300,8 @@ pub fn cluster_graph(graph: DistanceGraph, params: &HcsParams) -> Result<BodySet
         let tol = graph.tolerance.tolerance_px;
         let core_px = graph.tolerance.rigid_pair_range_px(graph.frames);
         let min_size = params.min_body_features as usize;
-        let motion: Vec<Motion> = articulate_graph::motions(&graph.features, tol);
+        let motion: Vec<Motion> =
+            articulate_graph::motions(&graph.features[..complete as usize], tol);
         let (kept, drifting): (Vec<_>, Vec<_>) =
             std::mem::take(&mut c.clusters).into_iter().partition(|cl| {
                 let still = cl
@@ -290,13 +320,35 @@ pub fn cluster_graph(graph: DistanceGraph, params: &HcsParams) -> Result<BodySet
         c.noise.extend(drifting.into_iter().flatten());
         c.noise.sort_unstable();
     }
-    let bodies = c
-        .clusters
+    let mut found: Vec<(Vec<u32>, u32)> = std::mem::take(&mut c.clusters)
+        .into_iter()
+        .map(|cl| (cl, graph.frames))
+        .collect();
+    c.noise.extend(partial_noise);
+    c.noise.sort_unstable();
+    if params.partial_bodies {
+        let complete_bodies: Vec<Vec<u32>> = found.iter().map(|(cl, _)| cl.clone()).collect();
+        let new = partial::partial_bodies(
+            &graph.features,
+            |v| graph.observed_frames(v as usize) as usize,
+            graph.tolerance.tolerance_px,
+            &complete_bodies,
+            &c.noise,
+            params,
+        )?;
+        for (cl, _) in &new {
+            c.noise.retain(|v| cl.binary_search(v).is_err());
+        }
+        found.extend(new);
+        found.sort_by(|a, b| b.0.len().cmp(&a.0.len()).then(a.0[0].cmp(&b.0[0])));
+    }
+    let bodies = found
         .into_iter()
         .enumerate()
-        .map(|(id, vertices)| Body {
+        .map(|(id, (vertices, observed_frames))| Body {
             id: id as u32,
             vertices,
+            observed_frames,
         })
         .collect();
     Ok(BodySet {
@@ -333,6 +385,7 @@ mod tests {
             },
             dropped_features: 0,
             bridged: Vec::new(),
+            partial: Vec::new(),
         }
     }
 

@@ -625,6 +625,7 @@ pub fn build_graph(tracks: &TrackSet, params: &GraphParams) -> Result<DistanceGr
             },
             dropped_features,
             bridged: Vec::new(),
+            partial: Vec::new(),
         });
     }
     // Fewer than two features need no special case: they have no pair, hence no edge.
@@ -686,6 +687,28 @@ pub fn build_graph(tracks: &TrackSet, params: &GraphParams) -> Result<DistanceGr
                 .map(move |j| [i as u32, j as u32])
         })
         .collect();
+    // The partial vertices follow, without edges (`DistanceGraph::partial`).
+    let mut partial = Vec::new();
+    if params.partial {
+        let last = tracks.frames as usize;
+        for t in &tracks.tracks {
+            let seen = t.positions.len();
+            if t.first_frame != 0
+                || seen >= last
+                || seen < crate::MIN_PARTIAL_FRAMES as usize
+                || bridged.iter().any(|b| b.id == t.id)
+            {
+                continue;
+            }
+            let mut positions = t.positions.clone();
+            positions.resize(last, t.positions[seen - 1]);
+            features.push(FeatureTrack {
+                id: t.id,
+                positions,
+            });
+            partial.push(seen as u32);
+        }
+    }
     Ok(DistanceGraph {
         width: tracks.header.width,
         height: tracks.header.height,
@@ -695,6 +718,7 @@ pub fn build_graph(tracks: &TrackSet, params: &GraphParams) -> Result<DistanceGr
         tolerance,
         dropped_features,
         bridged,
+        partial,
     })
 }
 

@@ -4,7 +4,10 @@
 //! whole interaction (lost features are discarded first, as in Katz & Brock 2008, §IV), and an edge
 //! between two vertices iff their image distance stays within a tolerance of constant in every frame
 //! (§III-B). The graph carries the vertices' full trajectories forward, since the joint stage needs
-//! them.
+//! them. Two experimental options add vertices beyond the paper's: [`bridge`] completes partial
+//! tracks that one rigid group carries, and [`GraphParams::partial`] carries the frame-0 features
+//! lost before the end as vertices without edges ([`DistanceGraph::partial`]) for the clustering
+//! stage's partial bodies.
 //!
 //! The tolerance is derived from the data, not set per object (see [`derive_tolerance`]).
 //!
@@ -43,7 +46,7 @@ use articulate_format::{Kind, Payload};
 use serde::{Deserialize, Serialize};
 
 /// Layout version of the graph file.
-pub const GRAPH_VERSION: u16 = 2;
+pub const GRAPH_VERSION: u16 = 3;
 
 /// Errors of the graph stage. Too little data (fewer than two frames or features) is not one: it
 /// gives a graph without edges, so that the model can say the scene showed no motion.
@@ -84,6 +87,14 @@ pub struct DistanceGraph {
     /// Vertices completed by bridging (see [`bridge`]), in increasing id, with the frames their
     /// features were tracked in; outside them a vertex moves as the rigid group that carried it.
     pub bridged: Vec<BridgedSpan>,
+    /// The *partial vertices*: the last `partial.len()` vertices of [`features`](Self::features)
+    /// (in increasing id among themselves) are features detected in frame 0 and lost before the
+    /// last frame, and `partial[k]` is the number of frames the `k`-th of them was tracked in
+    /// (from frame 0). After that its position is held at the last one tracked. No edge touches
+    /// a partial vertex: the paper's graph is that of the complete tracks. They are carried for
+    /// the clustering stage's partial bodies (`articulate_cluster`), which found a body only where
+    /// the complete tracks left none. Empty when [`GraphParams::partial`] is off.
+    pub partial: Vec<u32>,
 }
 
 impl Payload for DistanceGraph {
@@ -92,9 +103,41 @@ impl Payload for DistanceGraph {
 }
 
 impl DistanceGraph {
+    /// Number of complete (or bridged) vertices: `0..complete_len()`; the partial vertices follow.
+    pub fn complete_len(&self) -> usize {
+        self.features.len().saturating_sub(self.partial.len())
+    }
+
+    /// Frames vertex `v` was observed in, from frame 0: all of them for a complete vertex.
+    pub fn observed_frames(&self, v: usize) -> u32 {
+        let c = self.complete_len();
+        if v < c {
+            self.frames
+        } else {
+            self.partial.get(v - c).copied().unwrap_or(0)
+        }
+    }
+
     /// Check invariants after decoding (a file is input, not trusted).
     pub fn validate(&self) -> Result<(), String> {
         let n = self.features.len();
+        if self.partial.len() > n {
+            return Err(format!(
+                "{} partial vertices among {n} vertices",
+                self.partial.len()
+            ));
+        }
+        let complete = n - self.partial.len();
+        for (k, &o) in self.partial.iter().enumerate() {
+            if o < 2 || o >= self.frames {
+                return Err(format!(
+                    "partial vertex {} is observed in {o} frames of {}: a partial vertex has at \
+                     least 2 and fewer than all",
+                    complete + k,
+                    self.frames
+                ));
+            }
+        }
         for (k, f) in self.features.iter().enumerate() {
             if f.positions.len() != self.frames as usize {
                 return Err(format!(
@@ -127,6 +170,9 @@ impl DistanceGraph {
         for e in &self.edges {
             if e[0] >= e[1] || e[1] as usize >= n {
                 return Err(format!("edge {:?} is invalid for {n} vertices", e));
+            }
+            if e[1] as usize >= complete {
+                return Err(format!("edge {:?} touches a partial vertex", e));
             }
         }
         if !self.tolerance.tolerance_px.is_finite() || self.tolerance.tolerance_px < 0.0 {
@@ -168,7 +214,17 @@ pub struct GraphParams {
     /// body of its own (`docs/results.md`, "Bridging partial tracks").
     #[serde(default)]
     pub bridge: bool,
+    /// Carry the frame-0 features lost before the last frame (tracked in at least
+    /// [`MIN_PARTIAL_FRAMES`] frames, not bridged) as partial vertices without edges (see
+    /// [`DistanceGraph::partial`]): off (experimental, with the clustering's partial bodies:
+    /// `docs/results.md`, "Partial bodies"). They change nothing in the graph; the clustering
+    /// stage may found bodies on them.
+    #[serde(default)]
+    pub partial: bool,
 }
+
+/// Least number of frames a partial vertex was tracked in (from frame 0).
+pub const MIN_PARTIAL_FRAMES: u32 = 3;
 
 impl Default for GraphParams {
     fn default() -> Self {
@@ -178,6 +234,7 @@ impl Default for GraphParams {
             min_tolerance_px: 1.0,
             max_tolerance_fraction: 0.01,
             bridge: false,
+            partial: false,
         }
     }
 }

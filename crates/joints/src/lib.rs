@@ -609,7 +609,52 @@ pub fn body_reality(features: usize, min_body_features: u32) -> f64 {
 }
 
 /// Find the relation between every pair of bodies, and the joints.
+///
+/// A *partial body* (one the clustering founded on features lost before the last frame, see
+/// `articulate_cluster::Body::observed_frames`) whose relation with the background (the largest
+/// body, the model's default background) comes out as a joint is not kept: its features go back
+/// to the noise and the pairs are analysed again without it. Such a body fills a link of an
+/// object whose features the manipulator covered, and an object on the table is not jointed to
+/// it; the features the manipulator drags along at its edge move as a jointed part would (a
+/// straight push is a prismatic motion, a turn about the contact a revolute one). Measured on the
+/// simulator's toy: every partial body jointed to the background was such a group, no link.
 pub fn find_joints(bodies: BodySet, params: &JointParams) -> Result<JointSet, JointsError> {
+    let set = find_joints_once(bodies, params)?;
+    let frames = set.bodies.graph.frames;
+    let jointed_to_background = |k: usize| {
+        let b = &set.bodies.bodies[k];
+        k > 0
+            && b.observed_frames < frames
+            && set.pairs.iter().any(|p| {
+                p.bodies.contains(&0)
+                    && p.bodies.contains(&b.id)
+                    && matches!(p.relation, Relation::Revolute | Relation::Prismatic)
+            })
+    };
+    let rejected: Vec<usize> = (0..set.bodies.bodies.len())
+        .filter(|&k| jointed_to_background(k))
+        .collect();
+    if rejected.is_empty() {
+        return Ok(set);
+    }
+    let JointSet { mut bodies, .. } = set;
+    let mut kept = Vec::new();
+    for (k, b) in std::mem::take(&mut bodies.bodies).into_iter().enumerate() {
+        if rejected.contains(&k) {
+            bodies.noise.extend(b.vertices);
+        } else {
+            kept.push(b);
+        }
+    }
+    for (id, b) in kept.iter_mut().enumerate() {
+        b.id = id as u32;
+    }
+    bodies.bodies = kept;
+    bodies.noise.sort_unstable();
+    find_joints_once(bodies, params)
+}
+
+fn find_joints_once(bodies: BodySet, params: &JointParams) -> Result<JointSet, JointsError> {
     params.check()?;
     bodies.graph.validate().map_err(JointsError::InvalidInput)?;
     check_bodies(&bodies).map_err(JointsError::InvalidInput)?;
@@ -618,30 +663,32 @@ pub fn find_joints(bodies: BodySet, params: &JointParams) -> Result<JointSet, Jo
     // Fewer than two frames show no motion: every pair is unobserved. That is an answer (the
     // model says the scene held too little evidence), not an error.
     let no_motion = frames < 2;
+    // A body's rigid fit on its first `observed` frames (all of them but for a partial body).
+    let body_data = |b: &articulate_cluster::Body, observed: usize| -> Option<fit::BodyData> {
+        if no_motion || observed < 2 || (b.vertices.len() as u32) < params.min_body_features {
+            return None;
+        }
+        let pts: Vec<Vec<[f64; 2]>> = (0..observed)
+            .map(|t| {
+                b.vertices
+                    .iter()
+                    .map(|&v| {
+                        let p = g.features[v as usize].positions[t];
+                        [p[0] as f64, p[1] as f64]
+                    })
+                    .collect()
+            })
+            .collect();
+        Some(fit::fit_body_trimmed(
+            pts,
+            params.body_outlier_sigmas,
+            params.min_body_features as usize,
+        ))
+    };
     let data: Vec<Option<fit::BodyData>> = bodies
         .bodies
         .par_iter()
-        .map(|b| {
-            if no_motion || (b.vertices.len() as u32) < params.min_body_features {
-                return None;
-            }
-            let pts: Vec<Vec<[f64; 2]>> = (0..frames as usize)
-                .map(|t| {
-                    b.vertices
-                        .iter()
-                        .map(|&v| {
-                            let p = g.features[v as usize].positions[t];
-                            [p[0] as f64, p[1] as f64]
-                        })
-                        .collect()
-                })
-                .collect();
-            Some(fit::fit_body_trimmed(
-                pts,
-                params.body_outlier_sigmas,
-                params.min_body_features as usize,
-            ))
-        })
+        .map(|b| body_data(b, b.observed_frames.min(frames) as usize))
         .collect();
     let sigma = match params.noise_px {
         Some(n) => n as f64,
@@ -684,8 +731,21 @@ pub fn find_joints(bodies: BodySet, params: &JointParams) -> Result<JointSet, Jo
                 (i, j)
             };
             let ids = [bodies.bodies[ra].id, bodies.bodies[rb].id];
-            match (&data[ra], &data[rb]) {
+            // A pair with a partial body is analysed on the frames both were observed in.
+            let observed = bodies.bodies[ra]
+                .observed_frames
+                .min(bodies.bodies[rb].observed_frames)
+                .min(frames) as usize;
+            let refit = |k: usize| -> Option<std::borrow::Cow<'_, fit::BodyData>> {
+                if bodies.bodies[k].observed_frames.min(frames) as usize == observed {
+                    data[k].as_ref().map(std::borrow::Cow::Borrowed)
+                } else {
+                    body_data(&bodies.bodies[k], observed).map(std::borrow::Cow::Owned)
+                }
+            };
+            match (refit(ra), refit(rb)) {
                 (Some(a), Some(b)) => {
+                    let (a, b) = (a.as_ref(), b.as_ref());
                     let support =
                         support_of(&adj, &member, g, ra, rb, &bodies, params.support_fraction);
                     // The noise of this pair's own bodies: tracking error differs between a
@@ -699,7 +759,15 @@ pub fn find_joints(bodies: BodySet, params: &JointParams) -> Result<JointSet, Jo
                             .max((params.min_noise_px as f64).powi(2)),
                         None => sigma2,
                     };
-                    let (mut ev, draft) = pair::analyze(ids, a, b, support, pair_sigma2, params);
+                    let (mut ev, mut draft) =
+                        pair::analyze(ids, a, b, support, pair_sigma2, params);
+                    // The joint's value after the frames observed is not known; it is held at
+                    // the last one (the range is that of the frames observed).
+                    if let Some(d) = draft.as_mut() {
+                        if let Some(&last) = d.values.last() {
+                            d.values.resize(frames as usize, last);
+                        }
+                    }
                     let noise_size = bodies.params.min_body_features;
                     ev.confidence *= body_reality(bi.vertices.len(), noise_size)
                         * body_reality(bj.vertices.len(), noise_size);

@@ -148,6 +148,7 @@ pub fn body_set(
         out.push(Body {
             id: k as u32,
             vertices,
+            observed_frames: frames as u32,
         });
     }
     let tolerance = derive_tolerance(&features, width, height, &GraphParams::default());
@@ -172,6 +173,7 @@ pub fn body_set(
         tolerance,
         dropped_features: 0,
         bridged: Vec::new(),
+        partial: Vec::new(),
     };
     BodySet {
         graph,

@@ -129,6 +129,11 @@ pub struct ModelBody {
     /// Whether this is the background.
     #[serde(default)]
     pub background: bool,
+    /// Frames the body was observed in, from frame 0: all of them, or fewer for a body founded
+    /// on features the interaction lost (a partial body; its joints were measured on these
+    /// frames). 0 in models written before this field.
+    #[serde(default)]
+    pub observed_frames: u32,
 }
 
 /// A joint.
@@ -375,6 +380,7 @@ pub fn build_model(js: &JointSet, params: &ModelParams) -> Model {
                 centroid,
                 feature_ids,
                 background: false,
+                observed_frames: b.observed_frames,
             }
         })
         .collect();

@@ -13,6 +13,7 @@ use clap::Parser;
 fn run(args: Args) -> Result<(), CliError> {
     let params = HcsParams {
         min_body_features: args.min_size,
+        partial_bodies: args.partial_bodies,
         ..HcsParams::default()
     };
     let start = Instant::now();

@@ -23,6 +23,7 @@ fn run(args: Args) -> Result<(), CliError> {
     let params = GraphParams {
         tolerance_px: args.tolerance,
         bridge: args.bridge,
+        partial: args.partial,
         ..GraphParams::default()
     };
     let t = Instant::now();
@@ -31,6 +32,7 @@ fn run(args: Args) -> Result<(), CliError> {
     let build_s = t.elapsed().as_secs_f64();
     tracing::info!(
         vertices = graph.features.len(),
+        partial_vertices = graph.partial.len(),
         edges = graph.edges.len(),
         tolerance = ?graph.tolerance,
         seconds = build_s,
@@ -41,7 +43,7 @@ fn run(args: Args) -> Result<(), CliError> {
         cli::print_stats(
             "articulate-graph",
             &serde_json::json!({
-                "read_s": read_s, "graph_s": build_s, "vertices": graph.features.len(), "edges": graph.edges.len(),
+                "read_s": read_s, "graph_s": build_s, "vertices": graph.features.len(), "partial_vertices": graph.partial.len(), "edges": graph.edges.len(),
                 "tolerance": graph.tolerance, "total_s": start.elapsed().as_secs_f64(),
             }),
         );
