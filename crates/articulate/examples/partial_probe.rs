@@ -72,6 +72,33 @@ fn main() {
                 .iter()
                 .filter(|&&v| (v as usize) >= g.complete_len())
                 .count();
+
+            // For each member: the body of its nearest frame-0 feature among complete bodies'.
+            let of = out.joints.bodies.body_of_vertex();
+            let nearest: Vec<String> = b
+                .vertices
+                .iter()
+                .map(|&v| {
+                    let p = g.features[v as usize].positions[0];
+                    let mut best = (f32::INFINITY, u32::MAX);
+                    for (u, f) in g.features.iter().enumerate() {
+                        if let Some(k) = of[u] {
+                            if k == b.id
+                                || out.joints.bodies.bodies[k as usize].observed_frames < g.frames
+                            {
+                                continue;
+                            }
+                            let q = f.positions[0];
+                            let d = (p[0] - q[0]).hypot(p[1] - q[1]);
+                            if d < best.0 {
+                                best = (d, k);
+                            }
+                        }
+                    }
+                    format!("{}@{:.0}", best.1, best.0)
+                })
+                .collect();
+            println!("   nearest complete-body feature per member: {nearest:?}");
             let rel: Vec<String> = out
                 .joints
                 .pairs
