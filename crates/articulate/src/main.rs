@@ -434,8 +434,14 @@ fn summary_lines(out: &pipeline::PipelineOutput) -> String {
     } else {
         String::new()
     };
+    // With partial bodies on, the graph also holds the features lost before the end.
+    let complete = js.bodies.graph.complete_len() as u32;
+    let partial = match js.bodies.noise.iter().filter(|&&v| v >= complete).count() {
+        0 => String::new(),
+        n => format!(" ({n} of them lost before the end)"),
+    };
     s += &format!(
-        "features: {} detected{focus}, {} tracked through all {} frames, {} in bodies, {} discarded as noise\n",
+        "features: {} detected{focus}, {} tracked through all {} frames, {} in bodies, {} discarded as noise{partial}\n",
         out.track_summary.features_detected,
         js.bodies.graph.complete_len(),
         js.bodies.graph.frames,
