@@ -15,7 +15,8 @@
 //!    it is more than [`STATIC_MOVING_MULTIPLE`](articulate_graph::STATIC_MOVING_MULTIPLE)
 //!    tolerances off (the graph's own margin between still and moving). A feature that some body
 //!    explains is already accounted for; one that a body neither explains nor contradicts is
-//!    ambiguous, and neither founds anything.
+//!    ambiguous, and neither founds anything. Nor does one whose frame-0 neighbourhood (its
+//!    8 nearest features) is mostly features of the bodies found.
 //! 2. Two candidates are joined when their distance stays within the tolerance over the frames
 //!    both were tracked in, and those frames reach past the frame from which every body
 //!    contradicts each of them: the pair is rigid over a span in which it moved unlike every body.
@@ -25,11 +26,16 @@
 //!    `min_body_features` of its members were tracked and already contradicted by every body;
 //!    those members are its vertices ([`crate::Body::observed_frames`]), the rest stay noise.
 //!    The body must be *anchored*: one member at least tracked to the last frame, one at least
-//!    partial. The manipulator drags the features at its edge along, rigidly, for many frames
-//!    before the tracker loses them (measured on the simulator's toy pushed three times: every
-//!    spurious partial body was such a group, and each lost all its features); a link the
-//!    manipulator covers keeps features on its uncovered part. A group of complete tracks
-//!    alone is the complete rules' business (above), not this step's.
+//!    partial. A moving outline (the manipulator's, a link's) drags the features at its edge
+//!    along, rigidly, for many frames before the tracker loses them. On the simulator's toy
+//!    pushed three times, 5 of the 7 spurious partial bodies found without this test were such
+//!    groups that lost all their features; a link the manipulator covers keeps features on its
+//!    uncovered part. A group of complete tracks alone is the complete rules' business, not this
+//!    step's.
+//!
+//! The joint stage drops a partial body jointed to the background (`articulate_joints::find_joints`).
+//! These rules still let through groups of table features that the paper's toy drags along on
+//! the wood table, which is why the step is off by default (`docs/results.md`, "Partial bodies").
 //!
 //! The complete tracks' bodies are not touched, so a scene the paper's rule already explains gives
 //! the same bodies. The joint stage analyses a pair with a partial body on the frames both bodies
