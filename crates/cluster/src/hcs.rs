@@ -112,8 +112,8 @@ pub struct HcsParams {
     /// Found bodies on the graph's partial vertices (features lost before the last frame) where
     /// the complete tracks leave none (see the `partial` module of this crate): off, the paper's
     /// rule. Experimental: on, it gives the pocket knife's occluded saw its body in 7 more trials
-    /// of 30, but the paper's toy loses 8 of 30 to groups of features the manipulator and its
-    /// shadow dragged along (`docs/results.md`, "Partial bodies").
+    /// of 30, but the paper's toy loses 8 of 30 to groups of table features that moving outlines
+    /// dragged along (`docs/results.md`, "Partial bodies").
     #[serde(default)]
     pub partial_bodies: bool,
 }

@@ -320,28 +320,29 @@ pub fn cluster_graph(graph: DistanceGraph, params: &HcsParams) -> Result<BodySet
         c.noise.extend(drifting.into_iter().flatten());
         c.noise.sort_unstable();
     }
-    let mut found: Vec<(Vec<u32>, u32)> = std::mem::take(&mut c.clusters)
-        .into_iter()
-        .map(|cl| (cl, graph.frames))
-        .collect();
     c.noise.extend(partial_noise);
     c.noise.sort_unstable();
-    if params.partial_bodies {
-        let complete_bodies: Vec<Vec<u32>> = found.iter().map(|(cl, _)| cl.clone()).collect();
-        let new = partial::partial_bodies(
+    let partial_found = if params.partial_bodies {
+        partial::partial_bodies(
             &graph.features,
             |v| graph.observed_frames(v as usize) as usize,
             graph.tolerance.tolerance_px,
-            &complete_bodies,
+            &c.clusters,
             &c.noise,
             params,
-        )?;
-        for (cl, _) in &new {
-            c.noise.retain(|v| cl.binary_search(v).is_err());
-        }
-        found.extend(new);
-        found.sort_by(|a, b| b.0.len().cmp(&a.0.len()).then(a.0[0].cmp(&b.0[0])));
+        )?
+    } else {
+        Vec::new()
+    };
+    for (cl, _) in &partial_found {
+        c.noise.retain(|v| cl.binary_search(v).is_err());
     }
+    let mut found: Vec<(Vec<u32>, u32)> = std::mem::take(&mut c.clusters)
+        .into_iter()
+        .map(|cl| (cl, graph.frames))
+        .chain(partial_found)
+        .collect();
+    found.sort_by(|a, b| b.0.len().cmp(&a.0.len()).then(a.0[0].cmp(&b.0[0])));
     let bodies = found
         .into_iter()
         .enumerate()

@@ -41,7 +41,7 @@
 //! the same bodies. The joint stage analyses a pair with a partial body on the frames both bodies
 //! were observed in.
 
-use articulate_graph::{rigid_motion, FeatureTrack, STATIC_MOVING_MULTIPLE};
+use articulate_graph::{pair_range, rigid_motion, FeatureTrack, STATIC_MOVING_MULTIPLE};
 
 use crate::hcs::{hcs, HcsParams};
 use crate::ClusterError;
@@ -109,11 +109,8 @@ pub(crate) fn partial_bodies(
     let candidates: Vec<Candidate> = noise
         .iter()
         .filter_map(|&v| {
-            if in_territory(v) {
-                return None;
-            }
             let seen = observed(v);
-            if seen < 2 {
+            if seen < 2 || in_territory(v) {
                 return None;
             }
             let p0 = pos(v, 0);
@@ -154,17 +151,11 @@ pub(crate) fn partial_bodies(
             if span <= a.apart_from.max(b.apart_from) {
                 continue;
             }
-            let d = |t: usize| {
-                let (p, q) = (pos(a.vertex, t), pos(b.vertex, t));
-                (p[0] - q[0]).hypot(p[1] - q[1])
-            };
-            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-            for t in 0..span {
-                let x = d(t);
-                lo = lo.min(x);
-                hi = hi.max(x);
-            }
-            if hi - lo <= tol {
+            let (pa, pb) = (
+                &features[a.vertex as usize].positions,
+                &features[b.vertex as usize].positions,
+            );
+            if pair_range(&pa[..span], &pb[..span]) <= tolerance_px {
                 edges.push([i as u32, j as u32]);
             }
         }

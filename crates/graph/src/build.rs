@@ -43,7 +43,9 @@ pub fn distance_ranges(features: &[FeatureTrack]) -> Vec<f32> {
         .collect()
 }
 
-pub(crate) fn pair_range(a: &[[f32; 2]], b: &[[f32; 2]]) -> f32 {
+/// The range (largest less smallest) of the distance between two tracks over the frames both
+/// hold: the edge test's measure (an edge when it is within the tolerance).
+pub fn pair_range(a: &[[f32; 2]], b: &[[f32; 2]]) -> f32 {
     let mut lo = f32::INFINITY;
     let mut hi = f32::NEG_INFINITY;
     for (p, q) in a.iter().zip(b) {

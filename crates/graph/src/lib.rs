@@ -38,8 +38,8 @@ mod build;
 
 pub use bridge::{bridge_tracks, BridgedSpan};
 pub use build::{
-    build_graph, derive_tolerance, distance_ranges, motions, rigid_motion, Motion, Tolerance,
-    BACKGROUND_HYPOTHESES, MOVING_MIN_PX, RIGID_NEIGHBOURS, STATIC_MOVING_MULTIPLE,
+    build_graph, derive_tolerance, distance_ranges, motions, pair_range, rigid_motion, Motion,
+    Tolerance, BACKGROUND_HYPOTHESES, MOVING_MIN_PX, RIGID_NEIGHBOURS, STATIC_MOVING_MULTIPLE,
 };
 
 use articulate_format::{Kind, Payload};
