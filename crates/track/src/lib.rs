@@ -21,8 +21,9 @@
 //!   on", IJCV 2004): the template and its spatial gradient matrix are interpolated once per
 //!   feature and level, each iteration only samples the next frame. Optional gain and bias
 //!   compensation of the residual handles lighting drift. Each feature starts where its last
-//!   motion predicts it, on the two finest levels, and falls back to the full pyramid from no
-//!   motion when that attempt fails a test ([`TrackerParams::predict_motion`]).
+//!   motion predicts it, on the finest level alone, and falls back to the full pyramid from no
+//!   motion when that attempt fails a test or ends more than a pixel from the prediction
+//!   ([`TrackerParams::predict_motion`]).
 //! - Failure detection: window out of the image, minimum eigenvalue of the spatial gradient matrix
 //!   below OpenCV's `minEigThreshold`, residual too large or correlation too low after convergence
 //!   (occlusion; the correlation corrected for the frames' noise, Spearman's correction for
@@ -198,8 +199,9 @@ pub struct TrackerParams {
     /// Forward–backward check: track back to the previous frame and drop the feature when the round
     /// trip misses its start by more than this many pixels: `Some(1.0)`; `None` turns it off.
     pub fb_threshold: Option<f32>,
-    /// Start each feature where its last motion predicts it, on the two finest pyramid levels, and
-    /// fall back to the full pyramid from no motion when that fails any test: on. Off, every
+    /// Start each feature where its last motion predicts it, on the finest pyramid level alone, and
+    /// fall back to the full pyramid from no motion when that fails any test or ends more than a
+    /// pixel from the prediction: on. Off, every
     /// feature starts at no motion on the full pyramid, as OpenCV's `calcOpticalFlowPyrLK` does
     /// without `OPTFLOW_USE_INITIAL_FLOW`.
     pub predict_motion: bool,
@@ -610,6 +612,11 @@ impl Scratch {
 /// on one level from a start at no motion: each further level doubles it.
 const FB_LEVEL_REACH_PX: f32 = 1.0;
 
+/// The backward pass's finest level stops when its update is below this fraction of the
+/// forward–backward threshold (or the tracker's epsilon if larger): its result is only compared
+/// with the threshold, and Gauss–Newton's next steps would move it by a small part of that.
+const FB_EPSILON_FRACTION: f32 = 0.1;
+
 /// Pyramid levels the backward pass needs for a forward motion of `moved` pixels: the finest level
 /// and as many coarser ones as reach `moved` within [`FB_LEVEL_REACH_PX`] on the coarsest.
 fn fb_levels(moved: f32) -> usize {
@@ -623,21 +630,30 @@ fn fb_levels(moved: f32) -> usize {
     levels
 }
 
-/// Pyramid levels of the second attempt at a feature the full pyramid lost (see [`track_feature`]),
-/// and of the first attempt from the predicted position.
+/// Pyramid levels of the second attempt from the predicted position, and of the second attempt at
+/// a feature the full pyramid lost (see [`track_feature`]).
 const RETRY_LEVELS: usize = 2;
+
+/// Pyramid levels of the first attempt, from the predicted position (see [`track_feature`]).
+const PREDICTED_LEVELS: usize = 1;
 
 /// Track one feature from `prev` to `next`; the status and the new position (the old one when lost).
 ///
 /// The first attempt starts where the feature's last motion (`motion`, pixels per frame; zero for a
-/// feature not yet tracked) predicts it, on the finest [`RETRY_LEVELS`] levels alone: a point
-/// moving as it did, or still, is found there without the coarse levels (half the templates and
-/// iterations of the full pyramid). It faces every test of the full attempt, and when it fails the
-/// feature is tracked as if it had no prediction: the full pyramid from no motion, the result of
-/// which stands (a change of motion larger than the two levels reach, a feature that is really
-/// lost). The forward–backward check starts from no motion (from the prediction reversed only when
-/// the prediction is beyond what the pyramid reaches from no motion), so a prediction does not make
-/// the check agree with itself.
+/// feature not yet tracked) predicts it, on the finest level alone ([`PREDICTED_LEVELS`]): a point
+/// moving as it did, or still, is found there without the coarser levels (a quarter of the
+/// templates and iterations of the full pyramid). It faces every test of the full attempt, and it
+/// may end no farther from the prediction than that level is trusted to recover
+/// ([`FB_LEVEL_REACH_PX`]: the window's own edges can pull a lone fine level much farther, as when
+/// the manipulator's edge passes beside a still point). When it fails, the prediction is tried on
+/// the finest [`RETRY_LEVELS`] levels (a motion known only to a few pixels, as the closed loop
+/// gives for a link turned while hidden: `Tracker::with_points_moving`), and when that fails too
+/// the feature is tracked as if it had no prediction: the full pyramid from no motion, the result
+/// of which stands (a change of motion larger than the levels reach, a feature that is really
+/// lost). The forward–backward
+/// check starts from no motion (from the prediction reversed only when the prediction is beyond
+/// what the pyramid reaches from no motion), so a prediction does not make the check agree with
+/// itself.
 ///
 /// A feature whose window no longer matches after the full pyramid (residual or correlation test:
 /// `Diverged`) is tried once more on the finest [`RETRY_LEVELS`] levels alone from no motion. At the
@@ -673,6 +689,22 @@ fn track_feature(
             cfg,
             size,
             scratch,
+            PREDICTED_LEVELS,
+        );
+        let reach = FB_LEVEL_REACH_PX * (1u32 << (PREDICTED_LEVELS - 1)) as f32;
+        let q = predicted.1;
+        if predicted.0 == Status::Tracked && (q[0] - start[0]).hypot(q[1] - start[1]) <= reach {
+            return predicted;
+        }
+        let predicted = track_feature_on(
+            prev,
+            next,
+            p,
+            start,
+            params,
+            cfg,
+            size,
+            scratch,
             RETRY_LEVELS,
         );
         if predicted.0 == Status::Tracked {
@@ -680,7 +712,7 @@ fn track_feature(
         }
     }
     let first = track_feature_on(prev, next, p, p, params, cfg, size, scratch, usize::MAX);
-    // Without a prediction the first attempt was already the short pyramid from no motion.
+    // A still feature's second predicted attempt was already the short pyramid from no motion.
     if !matches!(first.0, Status::Diverged) || !short || (still && params.predict_motion) {
         return first;
     }
@@ -706,7 +738,18 @@ fn track_feature_on(
 ) -> (Status, [f32; 2], f32) {
     let (w, joint) = (&mut scratch.window, &mut scratch.joint);
     let mut turn = 0.0f32;
-    let pos = match lk::track_point(prev, next, p, start, cfg, w, joint, true, max_levels) {
+    let pos = match lk::track_point(
+        prev,
+        next,
+        p,
+        start,
+        cfg,
+        w,
+        joint,
+        true,
+        max_levels,
+        cfg.epsilon,
+    ) {
         Lk::Outside => return (Status::OutOfView, p, 0.0),
         Lk::LowTexture => return (Status::LowTexture, p, 0.0),
         Lk::NonFinite => return (Status::Diverged, p, 0.0),
@@ -757,7 +800,10 @@ fn track_feature_on(
             matches!(r, Lk::Found { pos: back, .. }
                 if (back[0] - p[0]).powi(2) + (back[1] - p[1]).powi(2) <= thr * thr)
         };
-        let mut back = lk::track_point(next, prev, pos, pos, cfg, w, joint, false, levels);
+        // It has only to tell whether it lands within the threshold of home: its finest level
+        // stops at a fraction of it.
+        let eps = cfg.epsilon.max(thr * FB_EPSILON_FRACTION);
+        let mut back = lk::track_point(next, prev, pos, pos, cfg, w, joint, false, levels, eps);
         let predicted = [start[0] - p[0], start[1] - p[1]];
         // What the backward pass reaches from no motion on every level.
         let reach = FB_LEVEL_REACH_PX * (1u32 << (prev.n.min(next.n).max(1) - 1)) as f32;
@@ -771,7 +817,9 @@ fn track_feature_on(
             // is. (Below the reach the backward pass from no motion stands alone: a second
             // chance there made more gross errors on the simulated push.)
             let reverse = [pos[0] - predicted[0], pos[1] - predicted[1]];
-            back = lk::track_point(next, prev, pos, reverse, cfg, w, joint, false, max_levels);
+            back = lk::track_point(
+                next, prev, pos, reverse, cfg, w, joint, false, max_levels, eps,
+            );
         }
         match back {
             ref r if home(r) => {}

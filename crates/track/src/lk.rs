@@ -667,7 +667,8 @@ enum IterEnd {
 
 /// Iterate at one level; `mask_next`: mask the pixels outside the next image when the window is cut
 /// (done at the finest level only: coarse levels only give the starting point, and most of their
-/// windows touch the edge of their small images).
+/// windows touch the edge of their small images). The finest level stops when the update is below
+/// `fine_epsilon` pixels, a coarse one below [`COARSE_EPSILON_PX`].
 ///
 /// Step length: the Scharr gradient of the template underestimates the slope of fine texture (more
 /// so on coarse levels, where a blob is a pixel or two across), so the Gauss–Newton step overshoots
@@ -676,6 +677,7 @@ enum IterEnd {
 /// (kept in `[MIN_STEP_SCALE, 1]`), which lands on the limit of the oscillation. Only the path
 /// changes: the iterations still stop where the update vanishes, at the same solution, in fewer
 /// steps (OpenCV's "oscillating between two points" rule is the case `rho = -1`).
+#[allow(clippy::too_many_arguments)]
 fn iterate(
     level: &Level,
     q: &mut [f32; 2],
@@ -684,10 +686,11 @@ fn iterate(
     cfg: &LkConfig,
     joint: &mut Vec<f32>,
     mask_next: bool,
+    fine_epsilon: f32,
 ) -> IterEnd {
     // Coarse levels only have to land within the next level's reach.
     let eps = if mask_next {
-        cfg.epsilon
+        fine_epsilon
     } else {
         cfg.epsilon.max(COARSE_EPSILON_PX)
     };
@@ -775,7 +778,7 @@ pub(crate) enum Lk {
 
 /// Track `p` (level-0 coordinates in `from`) into `to`, starting from `start` (level-0
 /// coordinates in `to`: `p` itself for no motion), on at most `max_levels` levels of the pyramids
-/// (at least one).
+/// (at least one), the finest level iterating until its update is below `fine_epsilon` pixels.
 /// With `want_residual` the residual and correlation are computed at the end (else reported as 0, 1).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn track_point(
@@ -788,6 +791,7 @@ pub(crate) fn track_point(
     joint: &mut Vec<f32>,
     want_residual: bool,
     max_levels: usize,
+    fine_epsilon: f32,
 ) -> Lk {
     let n = from.n.min(to.n).min(max_levels).max(1);
     let top = n - 1;
@@ -807,7 +811,16 @@ pub(crate) fn track_point(
             None if l > 0 => continue,
             None => return Lk::Outside,
         };
-        match iterate(&to.levels[l], &mut q, &tpl, w, cfg, joint, l == 0) {
+        match iterate(
+            &to.levels[l],
+            &mut q,
+            &tpl,
+            w,
+            cfg,
+            joint,
+            l == 0,
+            fine_epsilon,
+        ) {
             IterEnd::Done => {}
             IterEnd::NonFinite => return Lk::NonFinite,
             IterEnd::Outside if l == 0 => return Lk::Outside,

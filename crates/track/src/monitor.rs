@@ -20,11 +20,14 @@
 
 use crate::lk::bilinear_noise_factor;
 use crate::pyramid::Level;
+use crate::simd;
 
 /// Half-width of the monitored patch (a `9 x 9` patch).
 pub(crate) const HW: usize = 4;
 /// Pixels of the monitored patch.
 pub(crate) const LEN: usize = (2 * HW + 1) * (2 * HW + 1);
+/// Row length of the vector sampler's output: the patch's row rounded up to whole AVX lanes.
+const ROW: usize = (2 * HW + 1).div_ceil(simd::LANES) * simd::LANES;
 /// A feature is monitored once it is this far (pixels) from where it was detected; before, the
 /// frame-to-frame tests see all there is.
 pub(crate) const MIN_TRAVEL_PX: f32 = 0.5;
@@ -125,18 +128,43 @@ pub(crate) fn still_matches(
     if (q[0] - r.origin[0]).hypot(q[1] - r.origin[1]) < MIN_TRAVEL_PX {
         return true;
     }
-    let Some(now) = sample(level, q, r.turn) else {
-        return true;
+    // The turned patch, sampled by the rigid refinement's vector kernel in rows of `ROW` values
+    // (the first `2 HW + 1` of each are the patch's); the scalar sampler where that kernel's wider
+    // reach leaves the padded image.
+    let mut rows = [0.0f32; (2 * HW + 1) * ROW];
+    let (sn, cs) = r.turn.sin_cos();
+    let sampler = simd::RotSample {
+        img: &level.img,
+        stride: level.stride,
+        pad: level.pad,
+        rows: level.rows,
+        hw: HW,
+        win: 2 * HW + 1,
+        wp: ROW,
     };
+    if sampler.sample(q, cs, sn, &mut rows).is_none() {
+        let Some(now) = sample(level, q, r.turn) else {
+            return true;
+        };
+        for (row, patch) in rows.chunks_exact_mut(ROW).zip(now.chunks_exact(2 * HW + 1)) {
+            row[..2 * HW + 1].copy_from_slice(patch);
+        }
+    }
     let n = LEN as f32;
     // The reference is centred, so its products with `now` need no mean of `now`; `now` less the
     // reference's mean keeps the sums small (f32 would lose a flat patch's variance in Σb²).
     let (mut sab, mut sb, mut sbb) = (0.0f32, 0.0f32, 0.0f32);
-    for (a, b) in r.centred.iter().zip(&now) {
-        let b = b - r.mean;
-        sab += a * b;
-        sb += b;
-        sbb += b * b;
+    for (a_row, b_row) in r
+        .centred
+        .chunks_exact(2 * HW + 1)
+        .zip(rows.chunks_exact(ROW))
+    {
+        for (a, b) in a_row.iter().zip(b_row) {
+            let b = b - r.mean;
+            sab += a * b;
+            sb += b;
+            sbb += b * b;
+        }
     }
     let sbb = sbb - sb * sb / n;
     let saa = r.energy;
