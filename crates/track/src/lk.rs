@@ -91,6 +91,9 @@ pub(crate) struct Window {
     buf: Vec<f32>,
     /// The finest level's template of the last `track_point` (for the rigid refinement).
     level0: Option<Template>,
+    /// `simd::window_stats` of `buf` against the template about its mean, when the residual test
+    /// sampled `buf` inside the image (the rigid refinement's first iteration needs the same).
+    sampled_stats: Option<[f32; 3]>,
 }
 
 impl Window {
@@ -115,6 +118,7 @@ impl Window {
             scratch: vec![0.0; 2 * wp * (win + 2)],
             buf: vec![0.0; n],
             level0: None,
+            sampled_stats: None,
         }
     }
 
@@ -136,6 +140,12 @@ impl Window {
             m: &self.m,
             sampled: &self.buf,
         }
+    }
+
+    /// [`simd::window_stats`] of the window last sampled into the buffers' `sampled` against the
+    /// template, about the template's mean, when the residual test left them.
+    pub fn sampled_stats(&self) -> Option<[f32; 3]> {
+        self.sampled_stats
     }
 
     /// The template's interpolated patch (the window and one pixel around it, rows
@@ -556,6 +566,7 @@ fn residual(
     let mu_t = tpl.mean;
     // Sums of I - mean T: the correlation's numerator is sum m (T - mean T)(I - mean T).
     let [si, sii, sti] = simd::window_stats(&w.buf[..n_px], &w.t[..n_px], &w.m[..n_px], mu_t);
+    w.sampled_stats = Some([si, sii, sti]);
     let n = tpl.n as f64;
     let mu = si as f64 / n;
     let sd_i = (sii as f64 / n - mu * mu).max(0.0).sqrt();
@@ -798,6 +809,7 @@ pub(crate) fn track_point(
     let scale = 1.0 / (1u32 << top) as f32;
     let mut q = [start[0] * scale, start[1] * scale];
     w.level0 = None;
+    w.sampled_stats = None;
     for l in (0..n).rev() {
         if l < top {
             q = [q[0] * 2.0, q[1] * 2.0];

@@ -129,7 +129,12 @@ pub(crate) fn refine(
             sp.sample(t, cs, sn, &mut s.v)?;
             &s.v
         };
-        let [si, sii, _] = simd::window_stats(v, &tt[..np], &mk[..np], tm);
+        // (The residual test summed the first iteration's window already.)
+        let stats = match w.sampled_stats() {
+            Some(stats) if iteration == 0 => stats,
+            _ => simd::window_stats(v, &tt[..np], &mk[..np], tm),
+        };
+        let [si, sii, _] = stats;
         let mu = si / n;
         let isd = (sii / n - mu * mu).max(0.0).sqrt();
         if isd.is_nan() || isd < MIN_SD {
@@ -138,7 +143,9 @@ pub(crate) fn refine(
         let im = tm + mu;
         // Match the window's gain and bias to the template's before comparing.
         let g = tsd / isd;
-        simd::rigid_residual(v, &tt[..np], &mk[..np], g, im, tm, &mut s.r, &mut s.key);
+        // The median keys only for the robust scale, which the first iteration sets.
+        let key = scale.is_none().then_some(&mut s.key[..]);
+        simd::rigid_residual(v, &tt[..np], &mk[..np], g, im, tm, &mut s.r, key);
         // Robust weights (Tukey's biweight on the residual, its scale from the median absolute
         // residual at the translational estimate, so that the first step is robust already and
         // the second mostly only confirms it): pixels that do not move with the rest of the window

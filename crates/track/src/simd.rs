@@ -538,9 +538,9 @@ impl RotSample<'_> {
     }
 }
 
-/// Residuals of the rigid fit, `r = m (g (v - im) + tm - t)`, into `r`, and the median keys of
-/// `|r|` into `key` (see [`median_key`]; [`MEDIAN_KEY_OUTSIDE`] where `m = 0`, so those sort last)
-/// for [`median_of_keys`].
+/// Residuals of the rigid fit, `r = m (g (v - im) + tm - t)`, into `r`, and, when `key` is given,
+/// the median keys of `|r|` into it (see [`median_key`]; [`MEDIAN_KEY_OUTSIDE`] where `m = 0`, so
+/// those sort last) for [`median_of_keys`].
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn rigid_residual(
     v: &[f32],
@@ -550,20 +550,21 @@ pub(crate) fn rigid_residual(
     im: f32,
     tm: f32,
     r: &mut [f32],
-    key: &mut [i16],
+    mut key: Option<&mut [i16]>,
 ) {
     let n = v
         .len()
         .min(t.len())
         .min(m.len())
         .min(r.len())
-        .min(key.len())
+        .min(key.as_ref().map_or(usize::MAX, |k| k.len()))
         / LANES
         * LANES;
     #[cfg(target_arch = "x86_64")]
     {
         if avx2() {
-            // SAFETY: all five buffers hold at least n values; AVX2 and FMA are checked at run time.
+            // SAFETY: all five buffers hold at least n values (the keys when given); AVX2 and FMA
+            // are checked at run time.
             unsafe {
                 avx::rigid_residual(
                     v.as_ptr(),
@@ -574,7 +575,7 @@ pub(crate) fn rigid_residual(
                     im,
                     tm,
                     r.as_mut_ptr(),
-                    key.as_mut_ptr(),
+                    key.map_or(std::ptr::null_mut(), |k| k.as_mut_ptr()),
                 )
             };
             return;
@@ -583,11 +584,13 @@ pub(crate) fn rigid_residual(
     for k in 0..n {
         let res = m[k] * (g * (v[k] - im) + tm - t[k]);
         r[k] = res;
-        key[k] = if m[k] == 0.0 {
-            MEDIAN_KEY_OUTSIDE
-        } else {
-            median_key(res)
-        };
+        if let Some(key) = key.as_deref_mut() {
+            key[k] = if m[k] == 0.0 {
+                MEDIAN_KEY_OUTSIDE
+            } else {
+                median_key(res)
+            };
+        }
     }
 }
 
@@ -1277,7 +1280,7 @@ mod avx {
         }
     }
 
-    /// `super::rigid_residual` (n a multiple of 8).
+    /// `super::rigid_residual` (n a multiple of 8; `key` null: no keys).
     #[allow(clippy::too_many_arguments)]
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn rigid_residual(
@@ -1307,6 +1310,10 @@ mod avx {
             );
             let res = _mm256_mul_ps(mk, res);
             _mm256_storeu_ps(r.add(k), res);
+            if key.is_null() {
+                k += 8;
+                continue;
+            }
             let bits = _mm256_srli_epi32::<16>(_mm256_castps_si256(_mm256_andnot_ps(sign, res)));
             let keys = _mm256_sub_epi32(bits, bias);
             let out = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_EQ_OQ>(mk, z));
