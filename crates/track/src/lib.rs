@@ -21,9 +21,8 @@
 //!   on", IJCV 2004): the template and its spatial gradient matrix are interpolated once per
 //!   feature and level, each iteration only samples the next frame. Optional gain and bias
 //!   compensation of the residual handles lighting drift. Each feature starts where its last
-//!   motion predicts it, on the finest level alone, and falls back to the full pyramid from no
-//!   motion when that attempt fails a test or ends more than a pixel from the prediction
-//!   ([`TrackerParams::predict_motion`]).
+//!   motion predicts it, on the two finest levels, and falls back to the full pyramid from no
+//!   motion when that attempt fails a test ([`TrackerParams::predict_motion`]).
 //! - Failure detection: window out of the image, minimum eigenvalue of the spatial gradient matrix
 //!   below OpenCV's `minEigThreshold`, residual too large or correlation too low after convergence
 //!   (occlusion; the correlation corrected for the frames' noise, Spearman's correction for
@@ -199,9 +198,8 @@ pub struct TrackerParams {
     /// Forward–backward check: track back to the previous frame and drop the feature when the round
     /// trip misses its start by more than this many pixels: `Some(1.0)`; `None` turns it off.
     pub fb_threshold: Option<f32>,
-    /// Start each feature where its last motion predicts it, on the finest pyramid level alone, and
-    /// fall back to the full pyramid from no motion when that fails any test or ends more than a
-    /// pixel from the prediction: on. Off, every
+    /// Start each feature where its last motion predicts it, on the two finest pyramid levels, and
+    /// fall back to the full pyramid from no motion when that fails any test: on. Off, every
     /// feature starts at no motion on the full pyramid, as OpenCV's `calcOpticalFlowPyrLK` does
     /// without `OPTFLOW_USE_INITIAL_FLOW`.
     pub predict_motion: bool,
@@ -630,30 +628,24 @@ fn fb_levels(moved: f32) -> usize {
     levels
 }
 
-/// Pyramid levels of the second attempt from the predicted position, and of the second attempt at
-/// a feature the full pyramid lost (see [`track_feature`]).
+/// Pyramid levels of the second attempt at a feature the full pyramid lost (see [`track_feature`]),
+/// and of the first attempt from the predicted position.
 const RETRY_LEVELS: usize = 2;
-
-/// Pyramid levels of the first attempt, from the predicted position (see [`track_feature`]).
-const PREDICTED_LEVELS: usize = 1;
 
 /// Track one feature from `prev` to `next`; the status and the new position (the old one when lost).
 ///
 /// The first attempt starts where the feature's last motion (`motion`, pixels per frame; zero for a
-/// feature not yet tracked) predicts it, on the finest level alone ([`PREDICTED_LEVELS`]): a point
-/// moving as it did, or still, is found there without the coarser levels (a quarter of the
-/// templates and iterations of the full pyramid). It faces every test of the full attempt, and it
-/// may end no farther from the prediction than that level is trusted to recover
-/// ([`FB_LEVEL_REACH_PX`]: the window's own edges can pull a lone fine level much farther, as when
-/// the manipulator's edge passes beside a still point). When it fails, the prediction is tried on
-/// the finest [`RETRY_LEVELS`] levels (a motion known only to a few pixels, as the closed loop
-/// gives for a link turned while hidden: `Tracker::with_points_moving`), and when that fails too
-/// the feature is tracked as if it had no prediction: the full pyramid from no motion, the result
-/// of which stands (a change of motion larger than the levels reach, a feature that is really
-/// lost). The forward–backward
-/// check starts from no motion (from the prediction reversed only when the prediction is beyond
-/// what the pyramid reaches from no motion), so a prediction does not make the check agree with
-/// itself.
+/// feature not yet tracked) predicts it, on the finest [`RETRY_LEVELS`] levels alone: a point
+/// moving as it did, or still, is found there without the coarse levels (half the templates and
+/// iterations of the full pyramid). It faces every test of the full attempt, and when it fails the
+/// feature is tracked as if it had no prediction: the full pyramid from no motion, the result of
+/// which stands (a change of motion larger than the two levels reach, a feature that is really
+/// lost). The forward–backward check starts from no motion (from the prediction reversed only when
+/// the prediction is beyond what the pyramid reaches from no motion), so a prediction does not make
+/// the check agree with itself. (The finest level alone, within a pixel of the prediction, took
+/// 12 % off the photograph of `scripts/compare_opencv.py` but lost toy chains in the closed loop:
+/// a feature an edge drags at a steady pace is predicted and confirmed there frame after frame;
+/// `docs/benchmarks.md`, session 13.)
 ///
 /// A feature whose window no longer matches after the full pyramid (residual or correlation test:
 /// `Diverged`) is tried once more on the finest [`RETRY_LEVELS`] levels alone from no motion. At the
@@ -689,22 +681,6 @@ fn track_feature(
             cfg,
             size,
             scratch,
-            PREDICTED_LEVELS,
-        );
-        let reach = FB_LEVEL_REACH_PX * (1u32 << (PREDICTED_LEVELS - 1)) as f32;
-        let q = predicted.1;
-        if predicted.0 == Status::Tracked && (q[0] - start[0]).hypot(q[1] - start[1]) <= reach {
-            return predicted;
-        }
-        let predicted = track_feature_on(
-            prev,
-            next,
-            p,
-            start,
-            params,
-            cfg,
-            size,
-            scratch,
             RETRY_LEVELS,
         );
         if predicted.0 == Status::Tracked {
@@ -712,7 +688,7 @@ fn track_feature(
         }
     }
     let first = track_feature_on(prev, next, p, p, params, cfg, size, scratch, usize::MAX);
-    // A still feature's second predicted attempt was already the short pyramid from no motion.
+    // Without a prediction the first attempt was already the short pyramid from no motion.
     if !matches!(first.0, Status::Diverged) || !short || (still && params.predict_motion) {
         return first;
     }
