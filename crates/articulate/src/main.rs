@@ -443,7 +443,7 @@ fn summary_lines(out: &pipeline::PipelineOutput) -> String {
     s += &format!(
         "features: {} detected{focus}, {} tracked through all {} frames, {} in bodies, {} discarded as noise{partial}\n",
         out.track_summary.features_detected,
-        js.bodies.graph.complete_len(),
+        complete,
         js.bodies.graph.frames,
         js.bodies.bodies.iter().map(|b| b.vertices.len()).sum::<usize>(),
         js.bodies.noise.len()

@@ -13,10 +13,11 @@
 //!
 //! Cost: the template, its Scharr gradients and its statistics are those the translational pass
 //! interpolated at the finest level (still in the [`Window`]), and the first iteration, at the
-//! translational estimate and no rotation, uses the window the residual test sampled there; each
-//! further iteration samples the rotated window once (AVX2 gathers), and the passes over the window
-//! (statistics, residual, robust scale, weighted normal equations) are vector kernels in
-//! [`crate::simd`]. Nothing is allocated per feature.
+//! translational estimate and no rotation, uses the window the residual test sampled there and
+//! that test's sums of it; each further iteration samples the rotated window once (AVX2 gathers),
+//! and the passes over the window (statistics, residual, the robust scale's median keys in the
+//! first iteration only, weighted normal equations) are vector kernels in [`crate::simd`]. Nothing
+//! is allocated per feature.
 
 use crate::lk::Window;
 use crate::pyramid::Level;
