@@ -1,9 +1,11 @@
 //! The inner loops of the tracker: AVX2 + FMA on x86-64 processors that have them (detected at run
-//! time), SSE2 on other x86-64 processors (always available there), plain Rust elsewhere. Each
-//! checks its bounds once, up front, and gives `None` if a caller ever asks for a window outside the
-//! buffers. The paths sum in different orders (and the AVX2 path fuses multiply-adds), so results
-//! may differ in the last bits from one kind of processor to another; on one machine they are the
-//! same for any number of threads.
+//! time), SSE2 on other x86-64 processors (always available there), plain Rust elsewhere; and, on
+//! processors with AVX-512F and AVX-512BW, AVX-512 forms of the window kernels ([`avx512`]: a row
+//! of the default window in two vectors instead of three, 4-10 % less time per frame on the
+//! photograph of `scripts/compare_opencv.py`). Each checks its bounds once, up front, and gives
+//! `None` if a caller ever asks for a window outside the buffers. The paths sum in different
+//! orders (and the vector paths fuse multiply-adds), so results may differ in the last bits from
+//! one kind of processor to another; on one machine they are the same for any number of threads.
 //!
 //! Bilinear interpolation is written as two lerps, `h = a + ax (b - a)` along each row and
 //! `v = h0 + ay (h1 - h0)` between rows, so that a row's horizontal lerp is computed once and used by
@@ -14,8 +16,35 @@
 pub(crate) const LANES: usize = 8;
 
 /// Environment variable that, set (to anything), makes the tracker use the SSE2 / plain kernels
-/// even where AVX2 runs: how the test suite checks those paths on an AVX2 machine.
+/// even where AVX2 runs (to compare the paths' results and times).
 pub(crate) const NO_AVX2_ENV: &str = "ARTICULATE_TRACK_NO_AVX2";
+
+/// Environment variable that, set (to anything), makes the tracker use the AVX2 kernels even where
+/// AVX-512 runs (to compare the paths' results and times).
+pub(crate) const NO_AVX512_ENV: &str = "ARTICULATE_TRACK_NO_AVX512";
+
+#[cfg(target_arch = "x86_64")]
+mod avx512;
+
+/// Whether the AVX-512 kernels ([`avx512`]) can run here: AVX-512F and AVX-512BW besides AVX2 and
+/// FMA, and neither [`NO_AVX512_ENV`] nor [`NO_AVX2_ENV`] set.
+#[inline]
+pub(crate) fn avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        static AVX512: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        *AVX512.get_or_init(|| {
+            avx2()
+                && std::is_x86_feature_detected!("avx512f")
+                && std::is_x86_feature_detected!("avx512bw")
+                && std::env::var_os(NO_AVX512_ENV).is_none()
+        })
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
 
 /// Whether the AVX2 + FMA kernels can run here (and are not turned off by [`NO_AVX2_ENV`]).
 #[inline]
@@ -106,6 +135,27 @@ pub(crate) fn fill_template(
     let hw = win / 2;
     #[cfg(target_arch = "x86_64")]
     {
+        if avx512() {
+            // SAFETY: as for the AVX2 kernel below: the AVX-512 kernel reads and writes the
+            // same elements (its masked lanes are neither read nor written).
+            return Some(unsafe {
+                avx512::fill_template(
+                    img.as_ptr().add(start),
+                    stride,
+                    win,
+                    wp,
+                    frac,
+                    colmask.as_ptr(),
+                    rowmask.as_ptr(),
+                    uncut,
+                    patch.as_mut_ptr(),
+                    t.as_mut_ptr(),
+                    gx.as_mut_ptr(),
+                    gy.as_mut_ptr(),
+                    m.as_mut_ptr(),
+                )
+            });
+        }
         if avx2() {
             // SAFETY: AVX2 and FMA are present (checked at run time). The kernel reads
             // `img[start + r * stride + c]` for r <= win + 2, c <= pw, writes and reads
@@ -260,10 +310,13 @@ pub(crate) fn window_sums(
     {
         // SAFETY: every load below reads `img[base + r * stride + c + k]` with r <= win,
         // c + k <= wp, and `gx/gy/m[r * wp + c + k]` with r < win, c + k < wp; both were bounds
-        // checked above. SSE2 is part of the x86-64 baseline; AVX2 and FMA are checked at run time.
+        // checked above (the AVX-512 kernel's masked lanes are neither read nor written). SSE2 is part
+        // of the x86-64 baseline; AVX2, FMA and AVX-512 are checked at run time.
         unsafe {
             let (p, gx, gy, m) = (img.as_ptr().add(base), gx.as_ptr(), gy.as_ptr(), m.as_ptr());
-            if avx2() {
+            if avx512() {
+                Some(avx512::window_sums(p, stride, win, wp, frac, c0, gx, gy, m))
+            } else if avx2() {
                 Some(avx::window_sums(p, stride, win, wp, frac, c0, gx, gy, m))
             } else {
                 Some(sse::window_sums(
@@ -318,6 +371,21 @@ pub(crate) fn sample_window(
     }
     #[cfg(target_arch = "x86_64")]
     {
+        if avx512() {
+            // SAFETY: as for the AVX2 kernel below: the AVX-512 kernel reads and writes the
+            // same elements (its masked lanes are neither read nor written).
+            unsafe {
+                avx512::sample_window(
+                    img.as_ptr().add(base),
+                    stride,
+                    win,
+                    wp,
+                    frac,
+                    out.as_mut_ptr(),
+                )
+            };
+            return Some(());
+        }
         if avx2() {
             // SAFETY: reads `img[base + r * stride + c]` for r <= win, c <= wp and writes
             // `out[..win wp]`, both checked above; AVX2 and FMA are checked at run time.
@@ -352,6 +420,11 @@ pub(crate) fn window_stats(v: &[f32], t: &[f32], m: &[f32], c: f32) -> [f32; 3] 
     let n = v.len().min(t.len()).min(m.len()) / LANES * LANES;
     #[cfg(target_arch = "x86_64")]
     {
+        if avx512() {
+            // SAFETY: as for the AVX2 kernel below: the AVX-512 kernel reads and writes the
+            // same elements (its masked lanes are neither read nor written).
+            return unsafe { avx512::window_stats(v.as_ptr(), t.as_ptr(), m.as_ptr(), n, c) };
+        }
         if avx2() {
             // SAFETY: the three buffers hold at least n values (n a multiple of 8); AVX2 and FMA
             // are checked at run time.
@@ -375,6 +448,11 @@ pub(crate) fn abs_residual(v: &[f32], t: &[f32], m: &[f32], gbb: [f32; 3]) -> f3
     let n = v.len().min(t.len()).min(m.len()) / LANES * LANES;
     #[cfg(target_arch = "x86_64")]
     {
+        if avx512() {
+            // SAFETY: as for the AVX2 kernel below: the AVX-512 kernel reads and writes the
+            // same elements (its masked lanes are neither read nor written).
+            return unsafe { avx512::abs_residual(v.as_ptr(), t.as_ptr(), m.as_ptr(), n, gbb) };
+        }
         if avx2() {
             // SAFETY: as in `window_stats`.
             return unsafe { avx::abs_residual(v.as_ptr(), t.as_ptr(), m.as_ptr(), n, gbb) };
@@ -498,6 +576,24 @@ impl RotSample<'_> {
         let tb = [cx, cy];
         #[cfg(target_arch = "x86_64")]
         {
+            if avx512() {
+                // SAFETY: as for the AVX2 kernel below: the AVX-512 kernel reads and writes the
+                // same elements (its masked lanes are neither read nor written).
+                unsafe {
+                    avx512::rot_sample(
+                        self.img.as_ptr(),
+                        self.stride,
+                        tb,
+                        cs,
+                        sn,
+                        hw,
+                        win,
+                        wp,
+                        out.as_mut_ptr(),
+                    )
+                };
+                return Some(());
+            }
             if avx2() {
                 // SAFETY: every sample reads `img[(y0 + dy) stride + x0 + dx]`, dx, dy in {0, 1},
                 // with `(x0, y0)` the floor of a point within `reach` of the centre, which the test
@@ -562,6 +658,24 @@ pub(crate) fn rigid_residual(
         * LANES;
     #[cfg(target_arch = "x86_64")]
     {
+        if avx512() {
+            // SAFETY: as for the AVX2 kernel below: the AVX-512 kernel reads and writes the
+            // same elements (its masked lanes are neither read nor written).
+            unsafe {
+                avx512::rigid_residual(
+                    v.as_ptr(),
+                    t.as_ptr(),
+                    m.as_ptr(),
+                    n,
+                    g,
+                    im,
+                    tm,
+                    r.as_mut_ptr(),
+                    key.map_or(std::ptr::null_mut(), |k| k.as_mut_ptr()),
+                )
+            };
+            return;
+        }
         if avx2() {
             // SAFETY: all five buffers hold at least n values (the keys when given); AVX2 and FMA
             // are checked at run time.
@@ -709,6 +823,23 @@ pub(crate) fn rigid_normal(
     }
     #[cfg(target_arch = "x86_64")]
     {
+        if avx512() {
+            // SAFETY: as for the AVX2 kernel below: the AVX-512 kernel reads and writes the
+            // same elements (its masked lanes are neither read nor written).
+            return unsafe {
+                avx512::rigid_normal(
+                    gx.as_ptr(),
+                    gy.as_ptr(),
+                    r.as_ptr(),
+                    t.as_ptr(),
+                    v.as_ptr(),
+                    m.as_ptr(),
+                    dims,
+                    inv_c,
+                    saturated,
+                )
+            };
+        }
         if avx2() {
             // SAFETY: all six buffers hold at least win wp values (checked above); AVX2 and FMA
             // are checked at run time.
@@ -1238,7 +1369,7 @@ mod avx {
     #[allow(clippy::too_many_arguments)]
     #[inline]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn gather_row(
+    pub(super) unsafe fn gather_row(
         img: *const f32,
         stride: usize,
         r: usize,
@@ -1504,5 +1635,295 @@ mod avx {
             *o = hsum(v);
         }
         out
+    }
+}
+
+/// The AVX-512 kernels against the AVX2 ones, on the same inputs (where the processor runs both):
+/// the element-wise ones give the same bits, the sums agree to rounding.
+#[cfg(all(test, target_arch = "x86_64"))]
+mod avx512_tests {
+    use super::*;
+
+    /// A deterministic texture of 0-255 values.
+    fn texture(n: usize, seed: usize) -> Vec<f32> {
+        (0..n)
+            .map(|i| ((i * 7919 + seed * 104_729) % 251) as f32 + ((i * 31) % 7) as f32 * 0.125)
+            .collect()
+    }
+
+    fn close(a: &[f32], b: &[f32], what: &str) {
+        for (i, (x, y)) in a.iter().zip(b).enumerate() {
+            let tol = 1e-4 * (1.0 + x.abs().max(y.abs()));
+            assert!((x - y).abs() <= tol, "{what}[{i}]: {x} vs {y}");
+        }
+    }
+
+    fn both() -> bool {
+        let ok = avx512();
+        if !ok {
+            eprintln!("skipped: this processor does not run the AVX-512 kernels");
+        }
+        ok
+    }
+
+    #[test]
+    fn window_kernels_match_avx2() {
+        if !both() {
+            return;
+        }
+        let stride = 90;
+        let img = texture(stride * 60, 1);
+        for win in [9usize, 15, 21, 31] {
+            let wp = win.div_ceil(8) * 8;
+            let n = win * wp;
+            let pw = patch_width(wp);
+            let colmask: Vec<f32> = (0..wp).map(|c| (c < win) as u8 as f32).collect();
+            let mut rowmask = vec![1f32; win];
+            for (uncut, cut_row) in [
+                (UncutMasks::WriteMask, None),
+                (UncutMasks::No, None),
+                (UncutMasks::No, Some(2)),
+            ] {
+                if let Some(r) = cut_row {
+                    rowmask[r] = 0.0;
+                }
+                let frac = [0.3, 0.7];
+                let run = |wide: bool| {
+                    let (mut patch, mut t, mut gx, mut gy, mut m) = (
+                        vec![0f32; (win + 2) * pw],
+                        vec![0f32; n],
+                        vec![0f32; n],
+                        vec![0f32; n],
+                        vec![0f32; n],
+                    );
+                    let args = (
+                        img.as_ptr().wrapping_add(3 * stride + 5),
+                        stride,
+                        win,
+                        wp,
+                        frac,
+                    );
+                    // SAFETY: the window and its border lie inside `img`; the buffers have the
+                    // kernels' sizes; both instruction sets are present (`both`).
+                    let (c0, sums) = unsafe {
+                        if wide {
+                            avx512::fill_template(
+                                args.0,
+                                args.1,
+                                args.2,
+                                args.3,
+                                args.4,
+                                colmask.as_ptr(),
+                                rowmask.as_ptr(),
+                                uncut,
+                                patch.as_mut_ptr(),
+                                t.as_mut_ptr(),
+                                gx.as_mut_ptr(),
+                                gy.as_mut_ptr(),
+                                m.as_mut_ptr(),
+                            )
+                        } else {
+                            avx::fill_template(
+                                args.0,
+                                args.1,
+                                args.2,
+                                args.3,
+                                args.4,
+                                colmask.as_ptr(),
+                                rowmask.as_ptr(),
+                                uncut,
+                                patch.as_mut_ptr(),
+                                t.as_mut_ptr(),
+                                gx.as_mut_ptr(),
+                                gy.as_mut_ptr(),
+                                m.as_mut_ptr(),
+                            )
+                        }
+                    };
+                    (c0, sums, patch, t, gx, gy, m)
+                };
+                let (a, b) = (run(false), run(true));
+                assert_eq!(a.0, b.0);
+                close(&a.1, &b.1, "template sums");
+                assert_eq!(
+                    (&a.2, &a.3, &a.4, &a.5, &a.6),
+                    (&b.2, &b.3, &b.4, &b.5, &b.6)
+                );
+                let (gx, gy, m) = (&a.4, &a.5, &a.6);
+                let base = 7 * stride + 11;
+                // SAFETY: as above.
+                let (s2, s5) = unsafe {
+                    let p = img.as_ptr().add(base);
+                    (
+                        avx::window_sums(
+                            p,
+                            stride,
+                            win,
+                            wp,
+                            frac,
+                            a.0,
+                            gx.as_ptr(),
+                            gy.as_ptr(),
+                            m.as_ptr(),
+                        ),
+                        avx512::window_sums(
+                            p,
+                            stride,
+                            win,
+                            wp,
+                            frac,
+                            a.0,
+                            gx.as_ptr(),
+                            gy.as_ptr(),
+                            m.as_ptr(),
+                        ),
+                    )
+                };
+                close(&s2, &s5, "window sums");
+                let (mut v2, mut v5) = (vec![0f32; n], vec![0f32; n]);
+                // SAFETY: as above.
+                unsafe {
+                    avx::sample_window(
+                        img.as_ptr().add(base),
+                        stride,
+                        win,
+                        wp,
+                        frac,
+                        v2.as_mut_ptr(),
+                    );
+                    avx512::sample_window(
+                        img.as_ptr().add(base),
+                        stride,
+                        win,
+                        wp,
+                        frac,
+                        v5.as_mut_ptr(),
+                    );
+                }
+                assert_eq!(v2, v5);
+                let t = &a.3;
+                // SAFETY: every buffer holds n values.
+                unsafe {
+                    close(
+                        &avx::window_stats(v2.as_ptr(), t.as_ptr(), m.as_ptr(), n, 90.0),
+                        &avx512::window_stats(v2.as_ptr(), t.as_ptr(), m.as_ptr(), n, 90.0),
+                        "window stats",
+                    );
+                    let gbb = [1.1, 120.0, 118.0];
+                    close(
+                        &[avx::abs_residual(
+                            v2.as_ptr(),
+                            t.as_ptr(),
+                            m.as_ptr(),
+                            n,
+                            gbb,
+                        )],
+                        &[avx512::abs_residual(
+                            v2.as_ptr(),
+                            t.as_ptr(),
+                            m.as_ptr(),
+                            n,
+                            gbb,
+                        )],
+                        "abs residual",
+                    );
+                    let (mut r2, mut r5) = (vec![0f32; n], vec![0f32; n]);
+                    let (mut k2, mut k5) = (vec![0i16; n], vec![0i16; n]);
+                    avx::rigid_residual(
+                        v2.as_ptr(),
+                        t.as_ptr(),
+                        m.as_ptr(),
+                        n,
+                        1.05,
+                        121.0,
+                        119.0,
+                        r2.as_mut_ptr(),
+                        k2.as_mut_ptr(),
+                    );
+                    avx512::rigid_residual(
+                        v2.as_ptr(),
+                        t.as_ptr(),
+                        m.as_ptr(),
+                        n,
+                        1.05,
+                        121.0,
+                        119.0,
+                        r5.as_mut_ptr(),
+                        k5.as_mut_ptr(),
+                    );
+                    assert_eq!((&r2, &k2), (&r5, &k5));
+                    for inv_c in [None, Some(1.0 / 40.0)] {
+                        close(
+                            &avx::rigid_normal(
+                                gx.as_ptr(),
+                                gy.as_ptr(),
+                                r2.as_ptr(),
+                                t.as_ptr(),
+                                v2.as_ptr(),
+                                m.as_ptr(),
+                                (win, win / 2, wp),
+                                inv_c,
+                                200.0,
+                            ),
+                            &avx512::rigid_normal(
+                                gx.as_ptr(),
+                                gy.as_ptr(),
+                                r2.as_ptr(),
+                                t.as_ptr(),
+                                v2.as_ptr(),
+                                m.as_ptr(),
+                                (win, win / 2, wp),
+                                inv_c,
+                                200.0,
+                            ),
+                            "rigid normal equations",
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn turned_sampling_matches_avx2() {
+        if !both() {
+            return;
+        }
+        let (stride, rows) = (120, 120);
+        let img = texture(stride * rows, 2);
+        for (win, wp) in [(9usize, 16usize), (21, 24)] {
+            // Small turns (plain loads), larger ones (gathers), and both directions.
+            for theta in [0.0f32, 0.004, -0.02, 0.3, -1.1] {
+                let (sn, cs) = theta.sin_cos();
+                let t = [60.37, 59.81];
+                let (mut a, mut b) = (vec![0f32; win * wp], vec![0f32; win * wp]);
+                // SAFETY: every sample lies within 30 px of the centre, inside the image.
+                unsafe {
+                    avx::rot_sample(
+                        img.as_ptr(),
+                        stride,
+                        t,
+                        cs,
+                        sn,
+                        win / 2,
+                        win,
+                        wp,
+                        a.as_mut_ptr(),
+                    );
+                    avx512::rot_sample(
+                        img.as_ptr(),
+                        stride,
+                        t,
+                        cs,
+                        sn,
+                        win / 2,
+                        win,
+                        wp,
+                        b.as_mut_ptr(),
+                    );
+                }
+                assert_eq!(a, b, "window {win}, turn {theta}");
+            }
+        }
     }
 }
