@@ -482,6 +482,9 @@ impl<R: Read> StreamReader<R> {
     }
     /// The next record, `Ok(None)` at the end marker, `Err(Problem::Truncated)` if the file was cut off
     /// (after every complete record has been returned).
+    // Not `Iterator::next`: the record type is chosen per call, and the end is `Ok(None)`, so a
+    // reader can mix record kinds and still tell a clean end from a truncated file.
+    #[allow(clippy::should_implement_trait)]
     pub fn next<T: serde::de::DeserializeOwned>(&mut self) -> Result<Option<T>, Problem> {
         if self.done {
             return Ok(None);

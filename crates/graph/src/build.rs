@@ -557,12 +557,12 @@ impl LocalMotion {
         let c0 = self.centroid[0];
         let (dx, dy) = (q[0][0] - c0[0], q[0][1] - c0[1]);
         let mut worst = 0.0f32;
-        for t in 0..q.len() {
+        for (t, qt) in q.iter().enumerate() {
             let [c, s] = self.rotation[t];
             let ct = self.centroid[t];
             let px = ct[0] + c * dx - s * dy;
             let py = ct[1] + s * dx + c * dy;
-            worst = worst.max((px - q[t][0]).hypot(py - q[t][1]));
+            worst = worst.max((px - qt[0]).hypot(py - qt[1]));
         }
         worst
     }
