@@ -135,35 +135,21 @@ pub(crate) fn fill_template(
     let hw = win / 2;
     #[cfg(target_arch = "x86_64")]
     {
-        if avx512() {
-            // SAFETY: as for the AVX2 kernel below: the AVX-512 kernel reads and writes the
-            // same elements (its masked lanes are neither read nor written).
-            return Some(unsafe {
-                avx512::fill_template(
-                    img.as_ptr().add(start),
-                    stride,
-                    win,
-                    wp,
-                    frac,
-                    colmask.as_ptr(),
-                    rowmask.as_ptr(),
-                    uncut,
-                    patch.as_mut_ptr(),
-                    t.as_mut_ptr(),
-                    gx.as_mut_ptr(),
-                    gy.as_mut_ptr(),
-                    m.as_mut_ptr(),
-                )
-            });
-        }
         if avx2() {
+            let kernel = if avx512() {
+                avx512::fill_template
+            } else {
+                avx::fill_template
+            };
+            // (Where `avx512()` holds, the AVX-512 kernel reads and writes the same elements: its
+            // masked lanes are neither read nor written.)
             // SAFETY: AVX2 and FMA are present (checked at run time). The kernel reads
             // `img[start + r * stride + c]` for r <= win + 2, c <= pw, writes and reads
             // `patch[r * pw + c]` for r < win + 2, c < pw + 2 <= pw + 8, reads `colmask[..wp]`,
             // `rowmask[..win]` and writes `t`, `gx`, `gy`, `m` `[..win wp]`: all within the lengths
             // checked above (wp a multiple of 8).
             return Some(unsafe {
-                avx::fill_template(
+                kernel(
                     img.as_ptr().add(start),
                     stride,
                     win,
@@ -371,26 +357,18 @@ pub(crate) fn sample_window(
     }
     #[cfg(target_arch = "x86_64")]
     {
-        if avx512() {
-            // SAFETY: as for the AVX2 kernel below: the AVX-512 kernel reads and writes the
-            // same elements (its masked lanes are neither read nor written).
-            unsafe {
-                avx512::sample_window(
-                    img.as_ptr().add(base),
-                    stride,
-                    win,
-                    wp,
-                    frac,
-                    out.as_mut_ptr(),
-                )
-            };
-            return Some(());
-        }
         if avx2() {
+            let kernel = if avx512() {
+                avx512::sample_window
+            } else {
+                avx::sample_window
+            };
+            // (Where `avx512()` holds, the AVX-512 kernel reads and writes the same elements: its
+            // masked lanes are neither read nor written.)
             // SAFETY: reads `img[base + r * stride + c]` for r <= win, c <= wp and writes
             // `out[..win wp]`, both checked above; AVX2 and FMA are checked at run time.
             unsafe {
-                avx::sample_window(
+                kernel(
                     img.as_ptr().add(base),
                     stride,
                     win,
@@ -420,15 +398,17 @@ pub(crate) fn window_stats(v: &[f32], t: &[f32], m: &[f32], c: f32) -> [f32; 3] 
     let n = v.len().min(t.len()).min(m.len()) / LANES * LANES;
     #[cfg(target_arch = "x86_64")]
     {
-        if avx512() {
-            // SAFETY: as for the AVX2 kernel below: the AVX-512 kernel reads and writes the
-            // same elements (its masked lanes are neither read nor written).
-            return unsafe { avx512::window_stats(v.as_ptr(), t.as_ptr(), m.as_ptr(), n, c) };
-        }
         if avx2() {
+            let kernel = if avx512() {
+                avx512::window_stats
+            } else {
+                avx::window_stats
+            };
+            // (Where `avx512()` holds, the AVX-512 kernel reads and writes the same elements: its
+            // masked lanes are neither read nor written.)
             // SAFETY: the three buffers hold at least n values (n a multiple of 8); AVX2 and FMA
             // are checked at run time.
-            return unsafe { avx::window_stats(v.as_ptr(), t.as_ptr(), m.as_ptr(), n, c) };
+            return unsafe { kernel(v.as_ptr(), t.as_ptr(), m.as_ptr(), n, c) };
         }
     }
     let (mut s, mut ss, mut st) = (0f32, 0f32, 0f32);
@@ -448,14 +428,16 @@ pub(crate) fn abs_residual(v: &[f32], t: &[f32], m: &[f32], gbb: [f32; 3]) -> f3
     let n = v.len().min(t.len()).min(m.len()) / LANES * LANES;
     #[cfg(target_arch = "x86_64")]
     {
-        if avx512() {
-            // SAFETY: as for the AVX2 kernel below: the AVX-512 kernel reads and writes the
-            // same elements (its masked lanes are neither read nor written).
-            return unsafe { avx512::abs_residual(v.as_ptr(), t.as_ptr(), m.as_ptr(), n, gbb) };
-        }
         if avx2() {
+            let kernel = if avx512() {
+                avx512::abs_residual
+            } else {
+                avx::abs_residual
+            };
+            // (Where `avx512()` holds, the AVX-512 kernel reads and writes the same elements: its
+            // masked lanes are neither read nor written.)
             // SAFETY: as in `window_stats`.
-            return unsafe { avx::abs_residual(v.as_ptr(), t.as_ptr(), m.as_ptr(), n, gbb) };
+            return unsafe { kernel(v.as_ptr(), t.as_ptr(), m.as_ptr(), n, gbb) };
         }
     }
     let [g, bi, bt] = gbb;
@@ -576,30 +558,19 @@ impl RotSample<'_> {
         let tb = [cx, cy];
         #[cfg(target_arch = "x86_64")]
         {
-            if avx512() {
-                // SAFETY: as for the AVX2 kernel below: the AVX-512 kernel reads and writes the
-                // same elements (its masked lanes are neither read nor written).
-                unsafe {
-                    avx512::rot_sample(
-                        self.img.as_ptr(),
-                        self.stride,
-                        tb,
-                        cs,
-                        sn,
-                        hw,
-                        win,
-                        wp,
-                        out.as_mut_ptr(),
-                    )
-                };
-                return Some(());
-            }
             if avx2() {
+                let kernel = if avx512() {
+                    avx512::rot_sample
+                } else {
+                    avx::rot_sample
+                };
+                // (Where `avx512()` holds, the AVX-512 kernel reads and writes the same elements: its
+                // masked lanes are neither read nor written.)
                 // SAFETY: every sample reads `img[(y0 + dy) stride + x0 + dx]`, dx, dy in {0, 1},
                 // with `(x0, y0)` the floor of a point within `reach` of the centre, which the test
                 // above keeps in `[0, stride - 2] x [0, rows - 2]`; `out` holds win wp values.
                 unsafe {
-                    avx::rot_sample(
+                    kernel(
                         self.img.as_ptr(),
                         self.stride,
                         tb,
@@ -658,29 +629,18 @@ pub(crate) fn rigid_residual(
         * LANES;
     #[cfg(target_arch = "x86_64")]
     {
-        if avx512() {
-            // SAFETY: as for the AVX2 kernel below: the AVX-512 kernel reads and writes the
-            // same elements (its masked lanes are neither read nor written).
-            unsafe {
-                avx512::rigid_residual(
-                    v.as_ptr(),
-                    t.as_ptr(),
-                    m.as_ptr(),
-                    n,
-                    g,
-                    im,
-                    tm,
-                    r.as_mut_ptr(),
-                    key.map_or(std::ptr::null_mut(), |k| k.as_mut_ptr()),
-                )
-            };
-            return;
-        }
         if avx2() {
+            let kernel = if avx512() {
+                avx512::rigid_residual
+            } else {
+                avx::rigid_residual
+            };
+            // (Where `avx512()` holds, the AVX-512 kernel reads and writes the same elements: its
+            // masked lanes are neither read nor written.)
             // SAFETY: all five buffers hold at least n values (the keys when given); AVX2 and FMA
             // are checked at run time.
             unsafe {
-                avx::rigid_residual(
+                kernel(
                     v.as_ptr(),
                     t.as_ptr(),
                     m.as_ptr(),
@@ -823,28 +783,18 @@ pub(crate) fn rigid_normal(
     }
     #[cfg(target_arch = "x86_64")]
     {
-        if avx512() {
-            // SAFETY: as for the AVX2 kernel below: the AVX-512 kernel reads and writes the
-            // same elements (its masked lanes are neither read nor written).
-            return unsafe {
-                avx512::rigid_normal(
-                    gx.as_ptr(),
-                    gy.as_ptr(),
-                    r.as_ptr(),
-                    t.as_ptr(),
-                    v.as_ptr(),
-                    m.as_ptr(),
-                    dims,
-                    inv_c,
-                    saturated,
-                )
-            };
-        }
         if avx2() {
+            let kernel = if avx512() {
+                avx512::rigid_normal
+            } else {
+                avx::rigid_normal
+            };
+            // (Where `avx512()` holds, the AVX-512 kernel reads and writes the same elements: its
+            // masked lanes are neither read nor written.)
             // SAFETY: all six buffers hold at least win wp values (checked above); AVX2 and FMA
             // are checked at run time.
             return unsafe {
-                avx::rigid_normal(
+                kernel(
                     gx.as_ptr(),
                     gy.as_ptr(),
                     r.as_ptr(),
@@ -1696,49 +1646,29 @@ mod avx512_tests {
                         vec![0f32; n],
                         vec![0f32; n],
                     );
-                    let args = (
-                        img.as_ptr().wrapping_add(3 * stride + 5),
-                        stride,
-                        win,
-                        wp,
-                        frac,
-                    );
+                    let kernel = if wide {
+                        avx512::fill_template
+                    } else {
+                        avx::fill_template
+                    };
                     // SAFETY: the window and its border lie inside `img`; the buffers have the
                     // kernels' sizes; both instruction sets are present (`both`).
                     let (c0, sums) = unsafe {
-                        if wide {
-                            avx512::fill_template(
-                                args.0,
-                                args.1,
-                                args.2,
-                                args.3,
-                                args.4,
-                                colmask.as_ptr(),
-                                rowmask.as_ptr(),
-                                uncut,
-                                patch.as_mut_ptr(),
-                                t.as_mut_ptr(),
-                                gx.as_mut_ptr(),
-                                gy.as_mut_ptr(),
-                                m.as_mut_ptr(),
-                            )
-                        } else {
-                            avx::fill_template(
-                                args.0,
-                                args.1,
-                                args.2,
-                                args.3,
-                                args.4,
-                                colmask.as_ptr(),
-                                rowmask.as_ptr(),
-                                uncut,
-                                patch.as_mut_ptr(),
-                                t.as_mut_ptr(),
-                                gx.as_mut_ptr(),
-                                gy.as_mut_ptr(),
-                                m.as_mut_ptr(),
-                            )
-                        }
+                        kernel(
+                            img.as_ptr().add(3 * stride + 5),
+                            stride,
+                            win,
+                            wp,
+                            frac,
+                            colmask.as_ptr(),
+                            rowmask.as_ptr(),
+                            uncut,
+                            patch.as_mut_ptr(),
+                            t.as_mut_ptr(),
+                            gx.as_mut_ptr(),
+                            gy.as_mut_ptr(),
+                            m.as_mut_ptr(),
+                        )
                     };
                     (c0, sums, patch, t, gx, gy, m)
                 };

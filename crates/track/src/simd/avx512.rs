@@ -189,6 +189,16 @@ unsafe fn template_sums(
     [0, 1, 2, 3, 4, 5, 6, 7, 8].map(|j| _mm512_reduce_add_ps(_mm512_add_ps(a[j], b[j])))
 }
 
+/// The translational sums' accumulation of one vector: `s += [m v, m v^2, gx v, gy v]`.
+#[inline(always)]
+unsafe fn acc(s: &mut [__m512; 4], v: __m512, m: __m512, gx: __m512, gy: __m512) {
+    let mv = _mm512_mul_ps(m, v);
+    s[0] = _mm512_add_ps(s[0], mv);
+    s[1] = _mm512_fmadd_ps(mv, v, s[1]);
+    s[2] = _mm512_fmadd_ps(gx, v, s[2]);
+    s[3] = _mm512_fmadd_ps(gy, v, s[3]);
+}
+
 /// `super::window_sums`: each 16-column block walked down the window, two rows at a time into two
 /// sets of accumulators.
 #[allow(clippy::too_many_arguments)]
@@ -211,14 +221,6 @@ pub(super) unsafe fn window_sums(
     let c0 = _mm512_set1_ps(c0);
     let z = _mm512_setzero_ps();
     let (mut a, mut b) = ([z; 4], [z; 4]);
-    #[inline(always)]
-    unsafe fn acc(s: &mut [__m512; 4], v: __m512, m: __m512, gx: __m512, gy: __m512) {
-        let mv = _mm512_mul_ps(m, v);
-        s[0] = _mm512_add_ps(s[0], mv);
-        s[1] = _mm512_fmadd_ps(mv, v, s[1]);
-        s[2] = _mm512_fmadd_ps(gx, v, s[2]);
-        s[3] = _mm512_fmadd_ps(gy, v, s[3]);
-    }
     let mut cb = 0;
     while cb < wp {
         let k = lanes(wp - cb);
@@ -312,14 +314,6 @@ unsafe fn window_sums24(
     let c0 = _mm512_set1_ps(c0);
     let z = _mm512_setzero_ps();
     let (mut a, mut b) = ([z; 4], [z; 4]);
-    #[inline(always)]
-    unsafe fn acc(s: &mut [__m512; 4], v: __m512, m: __m512, gx: __m512, gy: __m512) {
-        let mv = _mm512_mul_ps(m, v);
-        s[0] = _mm512_add_ps(s[0], mv);
-        s[1] = _mm512_fmadd_ps(mv, v, s[1]);
-        s[2] = _mm512_fmadd_ps(gx, v, s[2]);
-        s[3] = _mm512_fmadd_ps(gy, v, s[3]);
-    }
     let (mut h0a, mut h0b) = hlerp24(img, ax);
     for r in 0..win {
         let (h1a, h1b) = hlerp24(img.add((r + 1) * stride), ax);
