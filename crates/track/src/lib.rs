@@ -643,9 +643,10 @@ const RETRY_LEVELS: usize = 2;
 /// lost). The forward–backward check starts from no motion (from the prediction reversed only when
 /// the prediction is beyond what the pyramid reaches from no motion), so a prediction does not make
 /// the check agree with itself. (The finest level alone, within a pixel of the prediction, took
-/// 12 % off the photograph of `scripts/compare_opencv.py` but lost toy chains in the closed loop:
-/// a feature an edge drags at a steady pace is predicted and confirmed there frame after frame;
-/// `docs/benchmarks.md`, session 13.)
+/// 8-12 % off the photograph of `scripts/compare_opencv.py`, but the toy's chain task in closed
+/// loop went from 18 to 16 of 30 trials and from 10 to 15 joints reported reached while off,
+/// changes scattered over the seeds both ways, and on held-out seeds it was even:
+/// `docs/benchmarks.md`, sessions 13 and 14.)
 ///
 /// A feature whose window no longer matches after the full pyramid (residual or correlation test:
 /// `Diverged`) is tried once more on the finest [`RETRY_LEVELS`] levels alone from no motion. At the
