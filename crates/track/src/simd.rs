@@ -16,7 +16,8 @@
 pub(crate) const LANES: usize = 8;
 
 /// Environment variable that, set (to anything), makes the tracker use the SSE2 / plain kernels
-/// even where AVX2 runs (to compare the paths' results and times).
+/// even where AVX2 runs (to compare the paths' results and times; `tests/tracking.rs` runs a few
+/// of its accuracy tests again with it set, and with [`NO_AVX512_ENV`]).
 pub(crate) const NO_AVX2_ENV: &str = "ARTICULATE_TRACK_NO_AVX2";
 
 /// Environment variable that, set (to anything), makes the tracker use the AVX2 kernels even where

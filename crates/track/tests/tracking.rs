@@ -827,3 +827,36 @@ fn rotation_refinement_removes_turning_drift() {
         "refinement {with} vs translational only {without}"
     );
 }
+
+/// The tests above run on the widest kernels this processor has (`simd`: AVX-512, AVX2 + FMA,
+/// SSE2 or plain Rust); this runs a few of them again in child processes with the wider kernels
+/// turned off, so the other paths meet the same accuracy against the known motion.
+#[test]
+fn narrower_kernels_track_alike() {
+    const CHILD: &str = "ARTICULATE_TRACK_TEST_CHILD";
+    if std::env::var_os(CHILD).is_some() {
+        return;
+    }
+    let exe = std::env::current_exe().expect("the test binary's path");
+    let tests = [
+        "subpixel_translation_is_accurate",
+        "subpixel_affine_is_accurate",
+        "occluded_features_are_lost",
+        "rotation_refinement_removes_turning_drift",
+    ];
+    for off in ["ARTICULATE_TRACK_NO_AVX512", "ARTICULATE_TRACK_NO_AVX2"] {
+        let out = std::process::Command::new(&exe)
+            .args(["--exact", "--test-threads", "1"])
+            .args(tests)
+            .env(off, "1")
+            .env(CHILD, "1")
+            .output()
+            .expect("the test binary runs");
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success() && text.contains(&format!("{} passed", tests.len())),
+            "with {off} set:\n{text}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}
