@@ -1226,6 +1226,41 @@ mod avx {
         hsum(_mm256_add_ps(a, b))
     }
 
+    /// Row `r` of a window turned by `(cs, sn)` about `t` (see `rot_sample`): where its first
+    /// sample is, and, when its samples read one pair of image columns per lane from one of two
+    /// pairs of image rows, the upper of those rows and the image column of window column 0
+    /// (`None`: the row must be gathered). The AVX-512 kernel decides with this too, so both
+    /// read the same rows the same way.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn turned_row(
+        t: [f32; 2],
+        cs: f32,
+        sn: f32,
+        hw: usize,
+        wp: usize,
+        r: usize,
+    ) -> ([f32; 2], Option<(f32, usize)>) {
+        let (first, last) = (-(hw as f32), (wp - 1) as f32 - hw as f32);
+        let oy = r as f32 - hw as f32;
+        let (x0, y0) = (t[0] - sn * oy, t[1] + cs * oy);
+        // u and y are linear along the row: their extremes are at the first and last lanes,
+        // computed with the same multiply-adds as the lanes of the kernels.
+        let ext = _mm_floor_ps(_mm_fmadd_ps(
+            _mm_setr_ps(cs - 1.0, cs - 1.0, sn, sn),
+            _mm_setr_ps(first, last, first, last),
+            _mm_setr_ps(x0, x0, y0, y0),
+        ));
+        let mut e = [0f32; 4];
+        _mm_storeu_ps(e.as_mut_ptr(), ext);
+        if e[0] != e[1] || (e[2] - e[3]).abs() > 1.0 {
+            return ([x0, y0], None);
+        }
+        // Window column c reads image columns c - hw + kx and the next one.
+        let jx = (e[0] as isize - hw as isize) as usize;
+        ([x0, y0], Some((e[2].min(e[3]), jx)))
+    }
+
     /// `super::RotSample::sample`. Along a row of a window turned by a small angle the sample's
     /// column advances by `cos θ` per window column, so `u = x - ox` (`x` the sample's column,
     /// `ox` the window column) barely changes, and its row by `sin θ`, so `y` spans less than a
@@ -1249,26 +1284,12 @@ mod avx {
     ) {
         let lane = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
         let (vsn, vcs1) = (_mm256_set1_ps(sn), _mm256_set1_ps(cs - 1.0));
-        let (first, last) = (-(hw as f32), (wp - 1) as f32 - hw as f32);
         for r in 0..win {
-            let oy = r as f32 - hw as f32;
-            let (x0, y0) = (t[0] - sn * oy, t[1] + cs * oy);
-            // u and y are linear along the row: their extremes are at the first and last lanes,
-            // computed with the same multiply-adds as the lanes below.
-            let ext = _mm_floor_ps(_mm_fmadd_ps(
-                _mm_setr_ps(cs - 1.0, cs - 1.0, sn, sn),
-                _mm_setr_ps(first, last, first, last),
-                _mm_setr_ps(x0, x0, y0, y0),
-            ));
-            let mut e = [0f32; 4];
-            _mm_storeu_ps(e.as_mut_ptr(), ext);
-            let ky = e[2].min(e[3]);
-            if e[0] != e[1] || (e[2] - e[3]).abs() > 1.0 {
+            let ([x0, y0], plain) = turned_row(t, cs, sn, hw, wp, r);
+            let Some((ky, jx)) = plain else {
                 gather_row(img, stride, r, t, cs, sn, hw, wp, out);
                 continue;
-            }
-            // Window column c reads image columns c - hw + kx and the next one.
-            let jx = (e[0] as isize - hw as isize) as usize;
+            };
             let row0 = img.add(ky as usize * stride + jx);
             let (bx, by) = (_mm256_set1_ps(x0), _mm256_set1_ps(y0));
             let kyv = _mm256_set1_ps(ky + 1.0);
@@ -1683,33 +1704,19 @@ mod avx512_tests {
                 let (gx, gy, m) = (&a.4, &a.5, &a.6);
                 let base = 7 * stride + 11;
                 // SAFETY: as above.
-                let (s2, s5) = unsafe {
-                    let p = img.as_ptr().add(base);
-                    (
-                        avx::window_sums(
-                            p,
-                            stride,
-                            win,
-                            wp,
-                            frac,
-                            a.0,
-                            gx.as_ptr(),
-                            gy.as_ptr(),
-                            m.as_ptr(),
-                        ),
-                        avx512::window_sums(
-                            p,
-                            stride,
-                            win,
-                            wp,
-                            frac,
-                            a.0,
-                            gx.as_ptr(),
-                            gy.as_ptr(),
-                            m.as_ptr(),
-                        ),
+                let [s2, s5] = [avx::window_sums, avx512::window_sums].map(|kernel| unsafe {
+                    kernel(
+                        img.as_ptr().add(base),
+                        stride,
+                        win,
+                        wp,
+                        frac,
+                        a.0,
+                        gx.as_ptr(),
+                        gy.as_ptr(),
+                        m.as_ptr(),
                     )
-                };
+                });
                 close(&s2, &s5, "window sums");
                 let (mut v2, mut v5) = (vec![0f32; n], vec![0f32; n]);
                 // SAFETY: as above.

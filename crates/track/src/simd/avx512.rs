@@ -26,9 +26,8 @@ fn lanes(remaining: usize) -> __mmask16 {
 /// Horizontal lerp of the masked lanes of a row: `a + ax (b - a)`, `a = p[0..16]`, `b = p[1..17]`.
 #[inline(always)]
 unsafe fn hlerp(p: *const f32, ax: __m512, k: __mmask16) -> __m512 {
-    let a = _mm512_maskz_loadu_ps(k, p);
-    let b = _mm512_maskz_loadu_ps(k, p.add(1));
-    _mm512_fmadd_ps(ax, _mm512_sub_ps(b, a), a)
+    let a = load(k, p);
+    _mm512_fmadd_ps(ax, _mm512_sub_ps(load(k, p.add(1)), a), a)
 }
 
 #[inline(always)]
@@ -267,13 +266,13 @@ pub(super) unsafe fn window_sums(
     [0, 1, 2, 3].map(|i| _mm512_reduce_add_ps(_mm512_add_ps(a[i], b[i])))
 }
 
-/// A row of 25 samples `p[0..25]` as `(p[0..16], p[16..24], p[1..17], p[17..25])` (the second and
-/// fourth in the first 8 lanes): two loads and two lane shifts instead of four loads, most of them
-/// across cache lines.
+/// Horizontal lerps of a row of 24 window columns, `(columns 0..16, columns 16..24)`, from the
+/// row's 25 samples `p[0..25]`: two loads and two lane shifts (for `p[1..17]`, `p[17..25]`)
+/// instead of four loads, most of them across cache lines.
 #[inline(always)]
-unsafe fn row25(p: *const f32) -> (__m512, __m512, __m512, __m512) {
+unsafe fn hlerp24(p: *const f32, ax: __m512) -> (__m512, __m512) {
     let a = _mm512_loadu_ps(p);
-    let b = _mm512_maskz_loadu_ps(0x1FF, p.add(16));
+    let b = load(0x1FF, p.add(16));
     let a1 = _mm512_castsi512_ps(_mm512_alignr_epi32::<1>(
         _mm512_castps_si512(b),
         _mm512_castps_si512(a),
@@ -282,13 +281,6 @@ unsafe fn row25(p: *const f32) -> (__m512, __m512, __m512, __m512) {
         _mm512_setzero_si512(),
         _mm512_castps_si512(b),
     ));
-    (a, b, a1, b1)
-}
-
-/// Horizontal lerps of a row of 24 window columns: `(columns 0..16, columns 16..24)`.
-#[inline(always)]
-unsafe fn hlerp24(p: *const f32, ax: __m512) -> (__m512, __m512) {
-    let (a, b, a1, b1) = row25(p);
     (
         _mm512_fmadd_ps(ax, _mm512_sub_ps(a1, a), a),
         _mm512_fmadd_ps(ax, _mm512_sub_ps(b1, b), b),
@@ -458,23 +450,12 @@ pub(super) unsafe fn rot_sample(
 ) {
     let lane = lane_index();
     let (vsn, vcs1) = (_mm512_set1_ps(sn), _mm512_set1_ps(cs - 1.0));
-    let (first, last) = (-(hw as f32), (wp - 1) as f32 - hw as f32);
     for r in 0..win {
-        let oy = r as f32 - hw as f32;
-        let (x0, y0) = (t[0] - sn * oy, t[1] + cs * oy);
-        let ext = _mm_floor_ps(_mm_fmadd_ps(
-            _mm_setr_ps(cs - 1.0, cs - 1.0, sn, sn),
-            _mm_setr_ps(first, last, first, last),
-            _mm_setr_ps(x0, x0, y0, y0),
-        ));
-        let mut e = [0f32; 4];
-        _mm_storeu_ps(e.as_mut_ptr(), ext);
-        let ky = e[2].min(e[3]);
-        if e[0] != e[1] || (e[2] - e[3]).abs() > 1.0 {
+        let ([x0, y0], plain) = super::avx::turned_row(t, cs, sn, hw, wp, r);
+        let Some((ky, jx)) = plain else {
             super::avx::gather_row(img, stride, r, t, cs, sn, hw, wp, out);
             continue;
-        }
-        let jx = (e[0] as isize - hw as isize) as usize;
+        };
         let row0 = img.add(ky as usize * stride + jx);
         let (bx, by) = (_mm512_set1_ps(x0), _mm512_set1_ps(y0));
         let kyv = _mm512_set1_ps(ky + 1.0);
