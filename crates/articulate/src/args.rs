@@ -76,9 +76,10 @@ pub struct TrackArgs {
     #[arg(long)]
     pub no_monitor: bool,
     /// Start every feature at no motion on the full pyramid, as OpenCV does. By default a feature
-    /// starts where its last motion predicts it, on the two finest levels, and falls back to the
-    /// full pyramid when that attempt fails (about a fifth less time, and on the simulated scissors
-    /// more points kept within 5 px: docs/benchmarks.md).
+    /// starts where its last motion predicts it, on the finest level (kept within a pixel of the
+    /// prediction), then on the two finest levels, and falls back to the full pyramid when those
+    /// attempts fail (about a third less time, and on the simulated scissors more points kept
+    /// within 5 px: docs/benchmarks.md).
     #[arg(long)]
     pub no_predict: bool,
     /// Track only the scene's features, without the focus pass that adds features where the

@@ -121,24 +121,27 @@ fn folding_rule() {
 
 #[test]
 fn pocket_knife() {
-    // 18 of 30 right (session 6). Seed 0 is one of those where the saw (the pushed link, under the
-    // fingertip and the finger) keeps too few features for a body: handle, blade and the blade's
-    // pin are still right.
+    // 22 of 30 right (session 15). Seed 1 is one of those where the saw (the pushed link, under
+    // the fingertip and the finger) keeps too few features for a body: handle, blade and the
+    // blade's pin are still right.
+    correct("pocket-knife", 0);
     correct("pocket-knife", 2);
-    let s = partly("pocket-knife", 0, &[0, 1], &[0], 3.0, 1);
+    let s = partly("pocket-knife", 1, &[0, 1], &[0], 3.0, 1);
     assert_eq!(s.revolute_errors_px.len(), 1);
 }
 
 /// Partial bodies (experimental, off by default: `--partial-bodies`, docs/results.md "Partial
-/// bodies"): the pocket knife's saw (seed 10) and a half of the pliers (two-pushes seed 20), which
-/// keep too few complete tracks for a body, get one from the features they lost, and the scene is
-/// right.
+/// bodies"): the pocket knife's saw (seed 21; seed 10 until session 15, whose saw now keeps enough
+/// complete tracks) and a half of the pliers (two-pushes seed 20), which keep too few complete
+/// tracks for a body, get one from the features they lost, and the scene is right. (Seed 1, the
+/// failing seed of `pocket_knife`, is right with partial bodies too, but its saw's pin 3.9 px
+/// off.)
 #[test]
 fn partial_bodies_give_covered_links_their_body() {
     let mut params = PipelineParams::default();
     params.graph.partial = true;
     params.hcs.partial_bodies = true;
-    for (family, seed) in [("pocket-knife", 10), ("two-pushes", 20)] {
+    for (family, seed) in [("pocket-knife", 21), ("two-pushes", 20)] {
         let t = eval::trial(family, seed, &params, None).expect("trial runs");
         assert!(t.error.is_none(), "{family} seed {seed}: {:?}", t.error);
         is_correct(family, seed, &t.score.expect("scored"));
@@ -147,16 +150,15 @@ fn partial_bodies_give_covered_links_their_body() {
 
 #[test]
 fn caliper() {
-    // 29 of 30 right (session 6; seed 6, which took the slide for a revolute joint about a
-    // distant point before the graph's local motions left out neighbours they do not carry, now
-    // misses it).
+    // 30 of 30 right since session 13 (seed 6 took the slide for a revolute joint about a
+    // distant point before the graph's local motions left out neighbours they do not carry).
     correct("caliper", 0);
     correct("caliper", 1);
 }
 
 #[test]
 fn scissors_and_pliers() {
-    // 27 of 30 right. In seed 12 the scissors' manipulator reaches in over the pliers and hides
+    // 26 of 30 right (session 15). In seed 12 the scissors' manipulator reaches in over the pliers and hides
     // most of them; the scissors (links 0, 1) are still right.
     correct("scissors-and-pliers", 0);
     let s = partly("scissors-and-pliers", 12, &[0, 1], &[0], 3.0, 1);
@@ -166,8 +168,9 @@ fn scissors_and_pliers() {
 #[test]
 fn two_pushes() {
     // 25 of 30 right from both pushes (the 5 others: a pliers or scissors link without a body).
-    // From the first push alone, every one of the 30 has a joint that is not there (54 wrong
-    // joints in all, most of them slides of an object against the table); from both, none.
+    // From the first push alone, every one of the 30 has a joint that is not there
+    // (58 wrong joints in all in session 15, most of them slides of an object against the table);
+    // from both, none.
     for seed in [0, 1] {
         let t = eval::trial("two-pushes", seed, &PipelineParams::default(), None).unwrap();
         is_correct("two-pushes", seed, t.score.as_ref().expect("scored"));
@@ -182,7 +185,7 @@ fn two_pushes() {
 
 #[test]
 fn toy_three_pushes() {
-    // Right in 25 of 30 from the first push, 25 from two, 22 from all three (session 6; seeds
+    // Right in 24 of 30 from the first push, 25 from two, 22 from all three (session 15; seeds
     // whose links lose their features over the longer sequence). Seed 3 is wrong from
     // the first push alone (a body mixing links) and right from all three.
     let t = eval::trial("toy-three-pushes", 3, &PipelineParams::default(), None).unwrap();

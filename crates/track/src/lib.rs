@@ -21,8 +21,9 @@
 //!   on", IJCV 2004): the template and its spatial gradient matrix are interpolated once per
 //!   feature and level, each iteration only samples the next frame. Optional gain and bias
 //!   compensation of the residual handles lighting drift. Each feature starts where its last
-//!   motion predicts it, on the two finest levels, and falls back to the full pyramid from no
-//!   motion when that attempt fails a test ([`TrackerParams::predict_motion`]).
+//!   motion predicts it, on the finest level alone (kept when it lands within a pixel of the
+//!   prediction), then on the two finest levels, and falls back to the full pyramid from no
+//!   motion when those attempts fail a test ([`TrackerParams::predict_motion`]).
 //! - Failure detection: window out of the image, minimum eigenvalue of the spatial gradient matrix
 //!   below OpenCV's `minEigThreshold`, residual too large or correlation too low after convergence
 //!   (occlusion; the correlation corrected for the frames' noise, Spearman's correction for
@@ -198,8 +199,9 @@ pub struct TrackerParams {
     /// Forward–backward check: track back to the previous frame and drop the feature when the round
     /// trip misses its start by more than this many pixels: `Some(1.0)`; `None` turns it off.
     pub fb_threshold: Option<f32>,
-    /// Start each feature where its last motion predicts it, on the two finest pyramid levels, and
-    /// fall back to the full pyramid from no motion when that fails any test: on. Off, every
+    /// Start each feature where its last motion predicts it, on the finest pyramid level (kept
+    /// within a pixel of the prediction), then on the two finest levels, and fall back to the full
+    /// pyramid from no motion when those fail any test: on. Off, every
     /// feature starts at no motion on the full pyramid, as OpenCV's `calcOpticalFlowPyrLK` does
     /// without `OPTFLOW_USE_INITIAL_FLOW`.
     pub predict_motion: bool,
@@ -629,24 +631,31 @@ fn fb_levels(moved: f32) -> usize {
 }
 
 /// Pyramid levels of the second attempt at a feature the full pyramid lost (see [`track_feature`]),
-/// and of the first attempt from the predicted position.
+/// and of the second attempt from the predicted position.
 const RETRY_LEVELS: usize = 2;
+
+/// The first attempt from the predicted position, on the finest level alone, stands only when it
+/// lands within this many pixels of the prediction: what one level recovers from a start that
+/// close (the window's gradients reach about a pixel), and so no evidence of a change of motion
+/// the finest level could have followed to a wrong place.
+const PREDICTED_FINE_REACH_PX: f32 = 1.0;
 
 /// Track one feature from `prev` to `next`; the status and the new position (the old one when lost).
 ///
 /// The first attempt starts where the feature's last motion (`motion`, pixels per frame; zero for a
-/// feature not yet tracked) predicts it, on the finest [`RETRY_LEVELS`] levels alone: a point
-/// moving as it did, or still, is found there without the coarse levels (half the templates and
-/// iterations of the full pyramid). It faces every test of the full attempt, and when it fails the
-/// feature is tracked as if it had no prediction: the full pyramid from no motion, the result of
-/// which stands (a change of motion larger than the two levels reach, a feature that is really
-/// lost). The forward–backward check starts from no motion (from the prediction reversed only when
-/// the prediction is beyond what the pyramid reaches from no motion), so a prediction does not make
-/// the check agree with itself. (The finest level alone, within a pixel of the prediction, took
-/// 8-12 % off the photograph of `scripts/compare_opencv.py`, but the toy's chain task in closed
-/// loop went from 18 to 16 of 30 trials and from 10 to 15 joints reported reached while off,
-/// changes scattered over the seeds both ways, and on held-out seeds it was even:
-/// `docs/benchmarks.md`, sessions 13 and 14.)
+/// feature not yet tracked) predicts it, on the finest level alone, and stands when it passes every
+/// test of the full attempt and lands within [`PREDICTED_FINE_REACH_PX`] of the prediction: a point
+/// moving as it did, or still, is found there with a quarter of the full pyramid's templates and
+/// iterations. Otherwise the second attempt starts there on the finest [`RETRY_LEVELS`] levels,
+/// and when that fails a test too the feature is tracked as if it had no prediction: the full
+/// pyramid from no motion, the result of which stands (a change of motion larger than the two
+/// levels reach, a feature that is really lost). The forward–backward check starts from no motion
+/// (from the prediction reversed only when the prediction is beyond what the pyramid reaches from
+/// no motion), so a prediction does not make the check agree with itself. (The finest level alone
+/// took 8-14 % off the photograph of `scripts/compare_opencv.py`; on the toy's chain task in
+/// closed loop, 90 seeds, it was even with the two levels alone: 49 against 50 trials with every
+/// joint within 2°, 212 of 255 against 211 of 252 joints, with changes scattered over the seeds
+/// both ways: `docs/benchmarks.md`, sessions 13-15.)
 ///
 /// A feature whose window no longer matches after the full pyramid (residual or correlation test:
 /// `Diverged`) is tried once more on the finest [`RETRY_LEVELS`] levels alone from no motion. At the
@@ -673,6 +682,12 @@ fn track_feature(
     let still = motion == [0.0, 0.0];
     if short && params.predict_motion {
         let start = [p[0] + motion[0], p[1] + motion[1]];
+        let fine = track_feature_on(prev, next, p, start, params, cfg, size, scratch, 1);
+        if fine.0 == Status::Tracked
+            && (fine.1[0] - start[0]).hypot(fine.1[1] - start[1]) <= PREDICTED_FINE_REACH_PX
+        {
+            return fine;
+        }
         let predicted = track_feature_on(
             prev,
             next,
