@@ -462,7 +462,7 @@ mod tests {
         for block in [3usize, 5, 7] {
             let mut pyr = Pyramid::default();
             pyr.build(&img, 1, block / 2 + 2);
-            let l0 = &pyr.levels[0];
+            let l0 = pyr.level(0);
             let mut d = Detector::default();
             d.response(l0, block);
             let mut worst = 0.0f64;

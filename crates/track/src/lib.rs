@@ -421,9 +421,11 @@ pub struct StepTimings {
     pub decode: Duration,
     /// Corner detection (first frame, re-detections).
     pub detect: Duration,
-    /// Building pyramids and derivatives.
+    /// Building the frame's finest pyramid level (the coarse levels are made when a feature first
+    /// reads them, in `track`).
     pub pyramid: Duration,
-    /// Lucas–Kanade and the failure tests (forward and backward).
+    /// Lucas–Kanade and the failure tests (forward and backward), and the coarse pyramid levels
+    /// they read.
     pub track: Duration,
     /// Writing the tracks stream (measured by [`track_frames`]).
     pub write: Duration,
@@ -765,14 +767,7 @@ fn track_feature_on(
             // most of a scene's background.
             let moved = (pos[0] - p[0]).hypot(pos[1] - p[1]);
             if params.rotation_refinement && moved >= rigid::STILL_PX {
-                match rigid::refine(
-                    &prev.levels[0],
-                    &next.levels[0],
-                    p,
-                    pos,
-                    w,
-                    &mut scratch.rigid,
-                ) {
+                match rigid::refine(prev.level(0), next.level(0), p, pos, w, &mut scratch.rigid) {
                     Some((q, theta)) => {
                         turn = theta;
                         q
@@ -913,7 +908,7 @@ impl Tracker {
             initial_detection(
                 &t.params,
                 &t.det,
-                &t.prev.levels[0],
+                t.prev.level(0),
                 &mut t.detector,
                 &mut t.scratch.window,
             )
@@ -928,7 +923,7 @@ impl Tracker {
                 .push(TrackPoint::tracked(t.next_id, p[0], p[1]));
             t.ids.push(t.next_id);
             t.pos.push(p);
-            t.refs.push(t.reference(&t.prev.levels[0], p));
+            t.refs.push(t.reference(t.prev.level(0), p));
             t.next_id += 1;
         }
         let t2 = Instant::now();
@@ -1026,7 +1021,7 @@ impl Tracker {
 
         // A feature whose centre no longer looks as at its detection is lost (`monitor`).
         if let Some(min) = self.params.monitoring() {
-            let level = &self.next.levels[0];
+            let level = self.next.level(0);
             for (res, r) in self.results.iter_mut().zip(&self.refs) {
                 if let (Status::Tracked, Some(r)) = (res.0, r) {
                     if !monitor::still_matches(level, res.1, r, self.lk.noise_var, min) {
@@ -1106,7 +1101,7 @@ impl Tracker {
             return 0;
         }
         let found = self.detector.detect(
-            &self.next.levels[0],
+            self.next.level(0),
             &self.det,
             &self.params.region,
             &self.pos,
@@ -1126,7 +1121,7 @@ impl Tracker {
                 .push(TrackPoint::tracked(self.next_id, p[0], p[1]));
             self.ids.push(self.next_id);
             self.pos.push(p);
-            self.refs.push(self.reference(&self.next.levels[0], p));
+            self.refs.push(self.reference(self.next.level(0), p));
             self.next_id += 1;
         }
         n
@@ -1327,7 +1322,7 @@ pub fn detect_features(
         Ok(initial_detection(
             params,
             &params.detect_config(),
-            &pyr.levels[0],
+            pyr.level(0),
             detector,
             window,
         ))
@@ -1362,6 +1357,8 @@ impl BenchPyramid {
         let (w, h) = (img.width() as usize, img.height() as usize);
         let levels = pyramid::level_count(w, h, params.max_level, params.window);
         self.0.build(img, levels, frame_pad(params));
+        // Every level, as a feature that needs the full pyramid makes them.
+        self.0.make_all();
         self.0.n
     }
 }

@@ -816,7 +816,7 @@ pub(crate) fn track_point(
         }
         let s = 1.0 / (1u32 << l) as f32;
         let pl = [p[0] * s, p[1] * s];
-        let tpl = match build_template(&from.levels[l], pl, w) {
+        let tpl = match build_template(from.level(l), pl, w) {
             Some(t) if t.invertible && t.min_eig >= cfg.min_eig => t,
             Some(_) if l > 0 => continue,
             Some(_) => return Lk::LowTexture,
@@ -824,7 +824,7 @@ pub(crate) fn track_point(
             None => return Lk::Outside,
         };
         match iterate(
-            &to.levels[l],
+            to.level(l),
             &mut q,
             &tpl,
             w,
@@ -847,7 +847,7 @@ pub(crate) fn track_point(
                     ncc: 1.0,
                 };
             }
-            return match residual(&to.levels[0], q, w, &tpl, cfg, joint) {
+            return match residual(to.level(0), q, w, &tpl, cfg, joint) {
                 Some((residual, ncc)) => Lk::Found {
                     pos: q,
                     residual,

@@ -28,6 +28,8 @@ pub(crate) const HW: usize = 4;
 pub(crate) const LEN: usize = (2 * HW + 1) * (2 * HW + 1);
 /// Row length of the vector sampler's output: the patch's row rounded up to whole AVX lanes.
 const ROW: usize = (2 * HW + 1).div_ceil(simd::LANES) * simd::LANES;
+/// Values of a patch in rows of [`ROW`] (the lanes beyond the patch's row are padding).
+const PADDED_LEN: usize = (2 * HW + 1) * ROW;
 /// A feature is monitored once it is this far (pixels) from where it was detected; before, the
 /// frame-to-frame tests see all there is.
 pub(crate) const MIN_TRAVEL_PX: f32 = 0.5;
@@ -39,8 +41,9 @@ const MEAN_BILINEAR_NOISE: f32 = 4.0 / 9.0;
 pub(crate) struct Reference {
     /// Where it was detected.
     pub origin: [f32; 2],
-    /// The patch there, less its mean (the correlation needs nothing else of it).
-    pub centred: [f32; LEN],
+    /// The patch there, less its mean (the correlation needs nothing else of it), in rows of
+    /// [`ROW`] values as the vector sampler writes the current patch, 0 in the padding.
+    pub centred: [f32; PADDED_LEN],
     /// The patch's mean.
     pub mean: f32,
     /// Sum of squares of `centred`.
@@ -97,12 +100,18 @@ pub(crate) fn sample(level: &Level, c: [f32; 2], theta: f32) -> Option<[f32; LEN
 /// The reference of a feature detected at `p` in `level`, or `None` at the image's edge (such a
 /// feature is not monitored).
 pub(crate) fn reference(level: &Level, p: [f32; 2]) -> Option<Reference> {
-    let mut centred = sample(level, p, 0.0)?;
-    let mean = centred.iter().sum::<f32>() / LEN as f32;
+    let patch = sample(level, p, 0.0)?;
+    let mean = patch.iter().sum::<f32>() / LEN as f32;
     let mut energy = 0.0;
-    for v in centred.iter_mut() {
-        *v -= mean;
-        energy += *v * *v;
+    let mut centred = [0.0f32; PADDED_LEN];
+    for (row, values) in centred
+        .chunks_exact_mut(ROW)
+        .zip(patch.chunks_exact(2 * HW + 1))
+    {
+        for (c, v) in row.iter_mut().zip(values) {
+            *c = v - mean;
+            energy += *c * *c;
+        }
     }
     Some(Reference {
         origin: p,
@@ -131,7 +140,7 @@ pub(crate) fn still_matches(
     // The turned patch, sampled by the rigid refinement's vector kernel in rows of `ROW` values
     // (the first `2 HW + 1` of each are the patch's); the scalar sampler where that kernel's wider
     // reach leaves the padded image.
-    let mut rows = [0.0f32; (2 * HW + 1) * ROW];
+    let mut rows = [0.0f32; PADDED_LEN];
     let (sn, cs) = r.turn.sin_cos();
     let sampler = simd::RotSample {
         img: &level.img,
@@ -152,20 +161,25 @@ pub(crate) fn still_matches(
     }
     let n = LEN as f32;
     // The reference is centred, so its products with `now` need no mean of `now`; `now` less the
-    // reference's mean keeps the sums small (f32 would lose a flat patch's variance in Σb²).
-    let (mut sab, mut sb, mut sbb) = (0.0f32, 0.0f32, 0.0f32);
-    for (a_row, b_row) in r
-        .centred
-        .chunks_exact(2 * HW + 1)
-        .zip(rows.chunks_exact(ROW))
-    {
-        for (a, b) in a_row.iter().zip(b_row) {
-            let b = b - r.mean;
-            sab += a * b;
-            sb += b;
-            sbb += b * b;
+    // reference's mean keeps the sums small (f32 would lose a flat patch's variance in Σb²). The
+    // sums are kept per lane of whole rows (the padding lanes masked out), which the compiler
+    // turns into vector operations; a single running sum would make each addition wait on the
+    // one before.
+    let lane_in_patch: [f32; ROW] = std::array::from_fn(|c| if c < 2 * HW + 1 { 1.0 } else { 0.0 });
+    let (mut ab, mut b1, mut bb) = ([0.0f32; ROW], [0.0f32; ROW], [0.0f32; ROW]);
+    for (a_row, b_row) in r.centred.chunks_exact(ROW).zip(rows.chunks_exact(ROW)) {
+        for c in 0..ROW {
+            let b = (b_row[c] - r.mean) * lane_in_patch[c];
+            ab[c] += a_row[c] * b;
+            b1[c] += b;
+            bb[c] += b * b;
         }
     }
+    let (sab, sb, sbb) = (
+        ab.iter().sum::<f32>(),
+        b1.iter().sum::<f32>(),
+        bb.iter().sum::<f32>(),
+    );
     let sbb = sbb - sb * sb / n;
     let saa = r.energy;
     if !(saa > 0.0 && sbb > 0.0) {
@@ -210,15 +224,15 @@ mod tests {
                 .render(128, 128, |x, y| (x, y));
         let (pa, pb, po) = (level0(&a), level0(&b), level0(&other));
         let p = [50.0f32, 60.0];
-        let mut r = reference(&pa.levels[0], p).unwrap();
+        let mut r = reference(pa.level(0), p).unwrap();
         // Where the point went.
         let (dx, dy) = (p[0] - 64.0, p[1] - 64.0);
         let q = [64.0 + c * dx - s * dy, 64.0 + s * dx + c * dy];
         r.turn = 0.3;
-        assert!(still_matches(&pb.levels[0], q, &r, 0.0, 0.9));
+        assert!(still_matches(pb.level(0), q, &r, 0.0, 0.9));
         // Without the turn the patch matches less well; another texture not at all.
-        assert!(!still_matches(&po.levels[0], q, &r, 0.0, 0.7));
+        assert!(!still_matches(po.level(0), q, &r, 0.0, 0.7));
         // Near its origin a feature is not monitored.
-        assert!(still_matches(&po.levels[0], [50.2, 60.1], &r, 0.0, 0.7));
+        assert!(still_matches(po.level(0), [50.2, 60.1], &r, 0.0, 0.7));
     }
 }

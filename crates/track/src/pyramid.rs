@@ -3,6 +3,13 @@
 //! Every level is stored with a border of `pad` replicated pixels on each side, so a tracking window
 //! whose centre is anywhere inside the image (and a little outside) can be read with plain row slices
 //! and no bounds tests in the inner loops.
+//!
+//! The coarse levels are made when a feature first reads them ([`Pyramid::level`]): a feature
+//! found where its motion predicts it needs the finest level alone (the forward–backward pass of
+//! a feature that moved more than a pixel needs the next one), so the coarsest levels are often
+//! not made at all. Their content does not depend on when they are made.
+
+use std::sync::{Mutex, OnceLock};
 
 use crate::GrayImage;
 
@@ -44,13 +51,25 @@ impl Level {
 
     /// Fill the border by replicating the edge pixels.
     fn replicate(&mut self) {
-        let (w, h, p, s) = (self.w, self.h, self.pad, self.stride);
-        for y in p..p + h {
-            let row = &mut self.img[y * s..(y + 1) * s];
-            let (l, r) = (row[p], row[p + w - 1]);
-            row[..p].fill(l);
-            row[p + w..].fill(r);
+        for y in 0..self.h {
+            self.replicate_sides(y);
         }
+        self.replicate_top_bottom();
+    }
+
+    /// Fill the left and right border of image row `y` with its edge pixels.
+    #[inline]
+    fn replicate_sides(&mut self, y: usize) {
+        let (w, p, s) = (self.w, self.pad, self.stride);
+        let row = &mut self.img[(y + p) * s..(y + p + 1) * s];
+        let (l, r) = (row[p], row[p + w - 1]);
+        row[..p].fill(l);
+        row[p + w..].fill(r);
+    }
+
+    /// Fill the rows above and below the image with its first and last rows (borders included).
+    fn replicate_top_bottom(&mut self) {
+        let (h, p, s) = (self.h, self.pad, self.stride);
         let (top, bottom) = (p * s, (p + h - 1) * s);
         for y in 0..p {
             self.img.copy_within(top..top + s, y * s);
@@ -61,13 +80,17 @@ impl Level {
 
 /// A Gaussian pyramid (5-tap `[1 4 6 4 1] / 16` blur, then every other pixel, as OpenCV's `pyrDown`)
 /// Buffers are reused from one build to the next.
-#[derive(Clone, Debug, Default)]
+#[derive(Debug, Default)]
 pub(crate) struct Pyramid {
-    /// Levels, finest (the frame itself) first.
-    pub levels: Vec<Level>,
-    /// Number of levels in use (`levels` may hold more, kept for reuse).
+    /// The finest level: the frame itself.
+    base: Level,
+    /// Levels 1.. (`coarse[k - 1]` is level `k`), each made when first read.
+    coarse: Vec<OnceLock<Level>>,
+    /// Buffers of the levels of the last build, for the next (a level's image and the blur's row
+    /// buffer), so that no level is allocated per frame.
+    spare: Vec<Mutex<(Level, Vec<f32>)>>,
+    /// Number of levels in use (`coarse` may hold more, kept for reuse).
     pub n: usize,
-    tmp: Vec<f32>,
 }
 
 /// Number of levels for an image: at most `max_level + 1`, and no level smaller than the window
@@ -89,24 +112,51 @@ impl Pyramid {
     /// (`pad >= 2`).
     pub fn build(&mut self, img: &GrayImage, n: usize, pad: usize) {
         let pad = pad.max(2);
-        if self.levels.len() < n {
-            self.levels.resize_with(n, Level::default);
+        let coarse = n.saturating_sub(1);
+        if self.coarse.len() < coarse {
+            self.coarse.resize_with(coarse, OnceLock::new);
+            self.spare.resize_with(coarse, Mutex::default);
+        }
+        // The last build's levels become the spare buffers of this one's.
+        for (level, spare) in self.coarse.iter_mut().zip(&mut self.spare) {
+            if let Some(old) = level.take() {
+                spare.get_mut().unwrap_or_else(|e| e.into_inner()).0 = old;
+            }
         }
         self.n = n;
-        let l0 = &mut self.levels[0];
+        let l0 = &mut self.base;
         l0.resize(img.width() as usize, img.height() as usize, pad);
+        // Each row's sides are filled while the row is in cache.
         for y in 0..l0.h {
             let d = l0.idx(0, y);
             l0.img[d..d + l0.w].copy_from_slice(img.row(y as u32));
+            l0.replicate_sides(y);
         }
-        l0.replicate();
-        for k in 1..n {
-            let (done, rest) = self.levels.split_at_mut(k);
-            let src = &done[k - 1];
-            let dst = &mut rest[0];
-            dst.resize(src.w.div_ceil(2), src.h.div_ceil(2), pad);
-            downsample(src, dst, &mut self.tmp);
+        l0.replicate_top_bottom();
+    }
+
+    /// Level `k` (0: the frame; `k < n`), made from level `k - 1` on first use.
+    pub fn level(&self, k: usize) -> &Level {
+        debug_assert!(k < self.n.max(1), "level {k} of a {}-level pyramid", self.n);
+        if k == 0 {
+            return &self.base;
+        }
+        self.coarse[k - 1].get_or_init(|| {
+            let src = self.level(k - 1);
+            let mut spare = self.spare[k - 1].lock().unwrap_or_else(|e| e.into_inner());
+            let (dst, tmp) = &mut *spare;
+            let mut dst = std::mem::take(dst);
+            dst.resize(src.w.div_ceil(2), src.h.div_ceil(2), src.pad);
+            downsample(src, &mut dst, tmp);
             dst.replicate();
+            dst
+        })
+    }
+
+    /// Make every level now (what a build without lazy levels costs: the benchmarks).
+    pub fn make_all(&self) {
+        for k in 1..self.n {
+            self.level(k);
         }
     }
 }
@@ -277,14 +327,40 @@ mod tests {
         let mut p = Pyramid::default();
         p.build(&img, 2, 8);
         let (mut gx, mut gy) = (Vec::new(), Vec::new());
-        scharr(&p.levels[0], 50, 30, 1, 1, &mut gx, &mut gy);
+        scharr(p.level(0), 50, 30, 1, 1, &mut gx, &mut gy);
         assert!((gx[0] - 2.0).abs() < 1e-4 && (gy[0] - 0.5).abs() < 1e-4);
-        let l1 = &p.levels[1];
+        let l1 = p.level(1);
         assert_eq!((l1.w, l1.h), (50, 30));
         // A linear ramp stays linear: level-1 pixel x is level-0 pixel 2x.
         let v = l1.img[l1.idx(10, 10)];
         assert!((v - (2.0 * 20.0 + 0.5 * 20.0)).abs() < 1e-3, "{v}");
         scharr(l1, 10, 10, 1, 1, &mut gx, &mut gy);
         assert!((gx[0] - 4.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn lazy_levels_are_those_of_the_frame_built_last() {
+        // A coarse level made for one frame, its buffer reused for the next, or not read at all
+        // for a frame: each level read is the blur of the frame last built, as a fresh pyramid
+        // makes it, bit for bit.
+        let a = GrayImage::from_fn(160, 120, |x, y| ((x * 7 + y * 13) % 29) as f32);
+        let b = GrayImage::from_fn(160, 120, |x, y| ((x * 3 + y * 5) % 17) as f32 * 9.0);
+        let fresh = |img: &GrayImage| {
+            let mut p = Pyramid::default();
+            p.build(img, 3, 8);
+            p.make_all();
+            (1..3).map(|k| p.level(k).img.clone()).collect::<Vec<_>>()
+        };
+        let (want_a, want_b) = (fresh(&a), fresh(&b));
+        assert_ne!(want_a, want_b);
+        let mut p = Pyramid::default();
+        p.build(&a, 3, 8);
+        assert_eq!(p.level(2).img, want_a[1]);
+        p.build(&b, 3, 8);
+        assert_eq!(p.level(1).img, want_b[0]);
+        p.build(&a, 3, 8);
+        p.build(&b, 3, 8);
+        assert_eq!(p.level(2).img, want_b[1]);
+        assert_eq!(p.level(1).img, want_b[0]);
     }
 }

@@ -60,9 +60,10 @@ pub(crate) struct RigidScratch {
     r: Vec<f32>,
     /// Median keys of the absolute residuals (`simd::median_key`).
     key: Vec<i16>,
-    /// The template's central-difference gradients.
+    /// The template's central-difference gradients, and the Jacobian's rotation column.
     gx: Vec<f32>,
     gy: Vec<f32>,
+    gt: Vec<f32>,
 }
 
 /// Refine `q` (the translational estimate in `next` of the point `p` of `prev`) with a rigid warp.
@@ -97,8 +98,17 @@ pub(crate) fn refine(
     // endpoint errors on the photograph sequence of scripts/compare_opencv.py are 1-3 % larger.)
     s.gx.resize(np, 0.0);
     s.gy.resize(np, 0.0);
-    simd::central_gradients(w.patch(), win, wp, &mk[..np], &mut s.gx, &mut s.gy)?;
-    let (gx, gy) = (&s.gx[..], &s.gy[..]);
+    s.gt.resize(np, 0.0);
+    simd::central_gradients(
+        w.patch(),
+        win,
+        wp,
+        &mk[..np],
+        &mut s.gx,
+        &mut s.gy,
+        &mut s.gt,
+    )?;
+    let (gx, gy, gt) = (&s.gx[..], &s.gy[..], &s.gt[..]);
     let (tm, tsd, n) = (tpl.mean(), tpl.sd(), tpl.count());
     // (NaN fails too.)
     if tsd.is_nan() || tsd < MIN_SD || n < 1.0 {
@@ -160,11 +170,12 @@ pub(crate) fn refine(
         let sums = simd::rigid_normal(
             &gx[..np],
             &gy[..np],
+            &gt[..np],
             &s.r,
             &tt[..np],
             v,
             &mk[..np],
-            (win, hw, wp),
+            np,
             inv_c,
             SATURATED,
         );

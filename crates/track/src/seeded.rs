@@ -80,8 +80,7 @@ impl Tracker {
                 .push(TrackPoint::tracked(i as u32, p[0], p[1]));
             t.ids.push(i as u32);
             t.pos.push(*p);
-            t.refs
-                .push(crate::monitor::reference(&t.prev.levels[0], *p));
+            t.refs.push(crate::monitor::reference(t.prev.level(0), *p));
         }
         t.next_id = points.len() as u32;
         t.motion = motions.to_vec();

@@ -708,7 +708,8 @@ pub(crate) fn median_of_keys(key: &[i16], k: usize) -> f32 {
 
 /// Central differences `(p(x+1) - p(x-1)) / 2` of a template patch (`(win + 2)` rows of
 /// `patch_width(wp)`; window pixel `(r, c)` is patch pixel `(r + 1, c + 1)`), times the mask `m`,
-/// into `gx`, `gy` (`win * wp`).
+/// into `gx`, `gy` (`win * wp`); and the rigid fit's rotation column of the Jacobian,
+/// `gt = ox gy - oy gx` (`ox = c - win / 2`, `oy = r - win / 2`), into `gt`.
 pub(crate) fn central_gradients(
     patch: &[f32],
     win: usize,
@@ -716,6 +717,7 @@ pub(crate) fn central_gradients(
     m: &[f32],
     gx: &mut [f32],
     gy: &mut [f32],
+    gt: &mut [f32],
 ) -> Option<()> {
     let pw = patch_width(wp);
     let n = win * wp;
@@ -724,61 +726,83 @@ pub(crate) fn central_gradients(
         || m.len() < n
         || gx.len() < n
         || gy.len() < n
+        || gt.len() < n
     {
         return None;
     }
     #[cfg(target_arch = "x86_64")]
     {
         if avx2() {
+            let kernel = if avx512() {
+                avx512::central_gradients
+            } else {
+                avx::central_gradients
+            };
+            // (Where `avx512()` holds, the AVX-512 kernel reads and writes the same elements: its
+            // masked lanes are neither read nor written.)
             // SAFETY: reads patch rows r <= win + 1 at columns <= wp + 1 < pw, `m[..n]`, writes
-            // `gx`, `gy` `[..n]`, all checked above; AVX2 and FMA are checked at run time.
+            // `gx`, `gy`, `gt` `[..n]`, all checked above; AVX2 and FMA are checked at run time.
             unsafe {
-                avx::central_gradients(
+                kernel(
                     patch.as_ptr(),
                     win,
                     wp,
                     m.as_ptr(),
                     gx.as_mut_ptr(),
                     gy.as_mut_ptr(),
+                    gt.as_mut_ptr(),
                 )
             };
             return Some(());
         }
     }
+    let hw = (win / 2) as f32;
     for r in 0..win {
+        let oy = r as f32 - hw;
         for c in 0..wp {
             let k = r * wp + c;
             let mid = (r + 1) * pw + c + 1;
+            let ox = c as f32 - hw;
             gx[k] = m[k] * (0.5 * (patch[mid + 1] - patch[mid - 1]));
             gy[k] = m[k] * (0.5 * (patch[mid + pw] - patch[mid - pw]));
+            gt[k] = ox.mul_add(gy[k], -(oy * gx[k]));
         }
     }
     Some(())
 }
 
-/// Weighted normal equations of the rigid fit over the window (`dims = (win, hw, wp)`): with the
-/// Jacobian `j = [gx, gy, ox gy - oy gx]` (`ox = c - hw`, `oy = r - hw`) and the weight `w = m`
+/// Weighted normal equations of the rigid fit over the first `n` values of the window's buffers
+/// (a multiple of [`LANES`]; the padding columns have `m = 0`): with the Jacobian
+/// `j = [gx, gy, gt]` (`gt` the rotation column, see [`central_gradients`]) and the weight `w = m`
 /// (`inv_c = None`) or Tukey's `m (1 - (r / c)^2)^2` (0 beyond `c`), zero where the template or the
 /// sample is saturated: `[sum w j0 j0, w j0 j1, w j0 j2, w j1 j1, w j1 j2, w j2 j2, w j0 r,
-/// w j1 r, w j2 r, w]`.
+/// w j1 r, w j2 r, w]`. The buffers are walked as one run of values, not row by row: a row of the
+/// default window (24 values) is one and a half AVX-512 vectors.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn rigid_normal(
     gx: &[f32],
     gy: &[f32],
+    gt: &[f32],
     r: &[f32],
     t: &[f32],
     v: &[f32],
     m: &[f32],
-    dims: (usize, usize, usize),
+    n: usize,
     inv_c: Option<f32>,
     saturated: f32,
 ) -> [f32; 10] {
-    let (win, hw, wp) = dims;
-    let n = win * wp;
-    if wp % LANES != 0
-        || [gx.len(), gy.len(), r.len(), t.len(), v.len(), m.len()]
-            .iter()
-            .any(|&l| l < n)
+    if n % LANES != 0
+        || [
+            gx.len(),
+            gy.len(),
+            gt.len(),
+            r.len(),
+            t.len(),
+            v.len(),
+            m.len(),
+        ]
+        .iter()
+        .any(|&l| l < n)
     {
         return [0.0; 10];
     }
@@ -792,17 +816,18 @@ pub(crate) fn rigid_normal(
             };
             // (Where `avx512()` holds, the AVX-512 kernel reads and writes the same elements: its
             // masked lanes are neither read nor written.)
-            // SAFETY: all six buffers hold at least win wp values (checked above); AVX2 and FMA
+            // SAFETY: all seven buffers hold at least n values (checked above); AVX2 and FMA
             // are checked at run time.
             return unsafe {
                 kernel(
                     gx.as_ptr(),
                     gy.as_ptr(),
+                    gt.as_ptr(),
                     r.as_ptr(),
                     t.as_ptr(),
                     v.as_ptr(),
                     m.as_ptr(),
-                    dims,
+                    n,
                     inv_c,
                     saturated,
                 )
@@ -810,36 +835,30 @@ pub(crate) fn rigid_normal(
         }
     }
     let mut s = [0f32; 10];
-    for row in 0..win {
-        let oy = row as f32 - hw as f32;
-        for c in 0..wp {
-            let k = row * wp + c;
-            let ox = c as f32 - hw as f32;
-            let mut w = match inv_c {
-                Some(ic) => {
-                    let u = r[k] * ic;
-                    let a = (1.0 - u * u).max(0.0);
-                    a * a * m[k]
-                }
-                None => m[k],
-            };
-            if t[k] >= saturated || v[k] >= saturated {
-                w = 0.0;
+    for k in 0..n {
+        let mut w = match inv_c {
+            Some(ic) => {
+                let u = r[k] * ic;
+                let a = (1.0 - u * u).max(0.0);
+                a * a * m[k]
             }
-            let (x, y) = (gx[k], gy[k]);
-            let j2 = ox * y - oy * x;
-            let (w0, w1, w2) = (w * x, w * y, w * j2);
-            s[0] += w0 * x;
-            s[1] += w0 * y;
-            s[2] += w0 * j2;
-            s[3] += w1 * y;
-            s[4] += w1 * j2;
-            s[5] += w2 * j2;
-            s[6] += w0 * r[k];
-            s[7] += w1 * r[k];
-            s[8] += w2 * r[k];
-            s[9] += w;
+            None => m[k],
+        };
+        if t[k] >= saturated || v[k] >= saturated {
+            w = 0.0;
         }
+        let (x, y, j2) = (gx[k], gy[k], gt[k]);
+        let (w0, w1, w2) = (w * x, w * y, w * j2);
+        s[0] += w0 * x;
+        s[1] += w0 * y;
+        s[2] += w0 * j2;
+        s[3] += w1 * y;
+        s[4] += w1 * j2;
+        s[5] += w2 * j2;
+        s[6] += w0 * r[k];
+        s[7] += w1 * r[k];
+        s[8] += w2 * r[k];
+        s[9] += w;
     }
     s
 }
@@ -1230,7 +1249,9 @@ mod avx {
     /// sample is, and, when its samples read one pair of image columns per lane from one of two
     /// pairs of image rows, the upper of those rows and the image column of window column 0
     /// (`None`: the row must be gathered). The AVX-512 kernel decides with this too, so both
-    /// read the same rows the same way.
+    /// read the same rows the same way. (Deciding on the window's own columns alone, so that the
+    /// monitor's 9-pixel rows of 16 lanes are gathered less often, changed no time measurably:
+    /// session 15.)
     #[inline]
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn turned_row(
@@ -1455,33 +1476,29 @@ mod avx {
         l.iter().sum::<i32>() as u32
     }
 
-    /// `super::rigid_normal` (wp a multiple of 8).
+    /// `super::rigid_normal` (n a multiple of 8).
     #[allow(clippy::too_many_arguments)]
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn rigid_normal(
         gx: *const f32,
         gy: *const f32,
+        gt: *const f32,
         r: *const f32,
         t: *const f32,
         v: *const f32,
         m: *const f32,
-        dims: (usize, usize, usize),
+        n: usize,
         inv_c: Option<f32>,
         saturated: f32,
     ) -> [f32; 10] {
-        let (win, hw, wp) = dims;
-        let lane = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
         let sat = _mm256_set1_ps(saturated);
         let (one, z) = (_mm256_set1_ps(1.0), _mm256_setzero_ps());
         let ic = _mm256_set1_ps(inv_c.unwrap_or(0.0));
         let robust = inv_c.is_some();
         let mut s = [z; 10];
-        for row in 0..win {
-            let oy = _mm256_set1_ps(row as f32 - hw as f32);
-            let mut cb = 0;
-            while cb < wp {
-                let k = row * wp + cb;
-                let ox = _mm256_add_ps(lane, _mm256_set1_ps(cb as f32 - hw as f32));
+        {
+            let mut k = 0;
+            while k < n {
                 let rr = _mm256_loadu_ps(r.add(k));
                 let mk = _mm256_loadu_ps(m.add(k));
                 let mut w = if robust {
@@ -1497,7 +1514,7 @@ mod avx {
                 );
                 w = _mm256_andnot_ps(hot, w);
                 let (x, y) = (_mm256_loadu_ps(gx.add(k)), _mm256_loadu_ps(gy.add(k)));
-                let j2 = _mm256_fmsub_ps(ox, y, _mm256_mul_ps(oy, x));
+                let j2 = _mm256_loadu_ps(gt.add(k));
                 let (w0, w1, w2) = (
                     _mm256_mul_ps(w, x),
                     _mm256_mul_ps(w, y),
@@ -1513,7 +1530,7 @@ mod avx {
                 s[7] = _mm256_fmadd_ps(w1, rr, s[7]);
                 s[8] = _mm256_fmadd_ps(w2, rr, s[8]);
                 s[9] = _mm256_add_ps(s[9], w);
-                cb += 8;
+                k += 8;
             }
         }
         let mut out = [0f32; 10];
@@ -1532,11 +1549,15 @@ mod avx {
         m: *const f32,
         gx: *mut f32,
         gy: *mut f32,
+        gt: *mut f32,
     ) {
         let pw = super::patch_width(wp);
         let half = _mm256_set1_ps(0.5);
+        let lane = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
+        let hw = (win / 2) as f32;
         for r in 0..win {
             let mid = patch.add((r + 1) * pw + 1);
+            let oy = _mm256_set1_ps(r as f32 - hw);
             let mut c = 0;
             while c < wp {
                 let k = r * wp + c;
@@ -1549,8 +1570,11 @@ mod avx {
                     _mm256_loadu_ps(mid.add(c + pw)),
                     _mm256_loadu_ps(mid.add(c).sub(pw)),
                 );
-                _mm256_storeu_ps(gx.add(k), _mm256_mul_ps(mk, dx));
-                _mm256_storeu_ps(gy.add(k), _mm256_mul_ps(mk, dy));
+                let (x, y) = (_mm256_mul_ps(mk, dx), _mm256_mul_ps(mk, dy));
+                _mm256_storeu_ps(gx.add(k), x);
+                _mm256_storeu_ps(gy.add(k), y);
+                let ox = _mm256_add_ps(lane, _mm256_set1_ps(c as f32 - hw));
+                _mm256_storeu_ps(gt.add(k), _mm256_fmsub_ps(ox, y, _mm256_mul_ps(oy, x)));
                 c += 8;
             }
         }
@@ -1702,6 +1726,26 @@ mod avx512_tests {
                     (&b.2, &b.3, &b.4, &b.5, &b.6)
                 );
                 let (gx, gy, m) = (&a.4, &a.5, &a.6);
+                // The rigid fit's central differences and rotation column of the template's
+                // patch: element-wise, the same bits.
+                let [c2, c5] = [avx::central_gradients, avx512::central_gradients].map(|kernel| {
+                    let (mut cx, mut cy, mut ct) = (vec![0f32; n], vec![0f32; n], vec![0f32; n]);
+                    // SAFETY: the patch holds win + 2 rows of pw values; the buffers hold n.
+                    unsafe {
+                        kernel(
+                            a.2.as_ptr(),
+                            win,
+                            wp,
+                            m.as_ptr(),
+                            cx.as_mut_ptr(),
+                            cy.as_mut_ptr(),
+                            ct.as_mut_ptr(),
+                        )
+                    };
+                    (cx, cy, ct)
+                });
+                assert_eq!(c2, c5);
+                let gt = c2.2;
                 let base = 7 * stride + 11;
                 // SAFETY: as above.
                 let [s2, s5] = [avx::window_sums, avx512::window_sums].map(|kernel| unsafe {
@@ -1795,22 +1839,24 @@ mod avx512_tests {
                             &avx::rigid_normal(
                                 gx.as_ptr(),
                                 gy.as_ptr(),
+                                gt.as_ptr(),
                                 r2.as_ptr(),
                                 t.as_ptr(),
                                 v2.as_ptr(),
                                 m.as_ptr(),
-                                (win, win / 2, wp),
+                                n,
                                 inv_c,
                                 200.0,
                             ),
                             &avx512::rigid_normal(
                                 gx.as_ptr(),
                                 gy.as_ptr(),
+                                gt.as_ptr(),
                                 r2.as_ptr(),
                                 t.as_ptr(),
                                 v2.as_ptr(),
                                 m.as_ptr(),
-                                (win, win / 2, wp),
+                                n,
                                 inv_c,
                                 200.0,
                             ),
@@ -1861,6 +1907,26 @@ mod avx512_tests {
                     );
                 }
                 assert_eq!(a, b, "window {win}, turn {theta}");
+                // Every column is the turned bilinear sample (to rounding), plain rows and
+                // gathered ones.
+                let hw = (win / 2) as f32;
+                for r in 0..win {
+                    for c in 0..wp {
+                        let (ox, oy) = (c as f32 - hw, r as f32 - hw);
+                        let (x, y) = (t[0] + cs * ox - sn * oy, t[1] + sn * ox + cs * oy);
+                        let (fx, fy) = (x.floor(), y.floor());
+                        let (ax, ay) = (x - fx, y - fy);
+                        let i = fy as usize * stride + fx as usize;
+                        let top = img[i] + ax * (img[i + 1] - img[i]);
+                        let bot = img[i + stride] + ax * (img[i + stride + 1] - img[i + stride]);
+                        let want = top + ay * (bot - top);
+                        let got = a[r * wp + c];
+                        assert!(
+                            (got - want).abs() <= 1e-3 * want.abs().max(1.0),
+                            "window {win}, turn {theta}, ({r}, {c}): {got} against {want}"
+                        );
+                    }
+                }
             }
         }
     }

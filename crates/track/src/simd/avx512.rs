@@ -7,9 +7,13 @@
 //! read nothing beyond a row (and cannot fault), masked stores write nothing beyond it, and lanes
 //! loaded as zero contribute nothing to any sum (their mask and gradients are zero).
 //!
-//! The element-wise kernels (interpolation, Scharr filter, turned sampling) compute each element
-//! with the same operations as the AVX2 kernels, so they give the same bits; the sums add in
-//! another order, so they may differ from AVX2's in the last bits (as AVX2's do from SSE2's).
+//! The element-wise kernels (interpolation, Scharr filter, central differences, turned sampling)
+//! compute each element with the same operations as the AVX2 kernels, so they give the same bits;
+//! the sums add in another order, so they may differ from AVX2's in the last bits (as AVX2's do
+//! from SSE2's). The sums over a whole window that need no pixel coordinates (statistics,
+//! residuals, the rigid fit's normal equations, whose rotation column the central differences
+//! precompute) walk the buffers as one run of 16-lane blocks, padding included (its mask is zero):
+//! 32 blocks for the default window where rows of two blocks take 42.
 
 use std::arch::x86_64::*;
 
@@ -185,7 +189,12 @@ unsafe fn template_sums(
         step(&mut a, lanes(n - i), at(i), c0);
         i += 16;
     }
-    [0, 1, 2, 3, 4, 5, 6, 7, 8].map(|j| _mm512_reduce_add_ps(_mm512_add_ps(a[j], b[j])))
+    // (A loop, not `map`: the closure would not be inlined into this AVX-512 function.)
+    let mut out = [0f32; 9];
+    for (j, o) in out.iter_mut().enumerate() {
+        *o = _mm512_reduce_add_ps(_mm512_add_ps(a[j], b[j]));
+    }
+    out
 }
 
 /// The translational sums' accumulation of one vector: `s += [m v, m v^2, gx v, gy v]`.
@@ -401,7 +410,12 @@ pub(super) unsafe fn window_stats(
         step(&mut a, lanes(n - i), v.add(i), t.add(i), m.add(i), cv);
         i += 16;
     }
-    [0, 1, 2].map(|j| _mm512_reduce_add_ps(_mm512_add_ps(a[j], b[j])))
+    // (A loop, not `map`: the closure would not be inlined into this AVX-512 function.)
+    let mut out = [0f32; 3];
+    for (j, o) in out.iter_mut().enumerate() {
+        *o = _mm512_reduce_add_ps(_mm512_add_ps(a[j], b[j]));
+    }
+    out
 }
 
 /// `super::abs_residual`.
@@ -529,39 +543,36 @@ pub(super) unsafe fn rigid_residual(
     }
 }
 
-/// `super::rigid_normal`: the blocks of a row alternate between two sets of accumulators.
+/// `super::rigid_normal`: the buffers as one run of 16-lane blocks (the last masked), the blocks
+/// alternating between two sets of accumulators.
 #[allow(clippy::too_many_arguments)]
 #[target_feature(enable = "avx512f,avx512bw,avx2,fma")]
 pub(super) unsafe fn rigid_normal(
     gx: *const f32,
     gy: *const f32,
+    gt: *const f32,
     r: *const f32,
     t: *const f32,
     v: *const f32,
     m: *const f32,
-    dims: (usize, usize, usize),
+    n: usize,
     inv_c: Option<f32>,
     saturated: f32,
 ) -> [f32; 10] {
-    let (win, hw, wp) = dims;
-    let lane = lane_index();
     let sat = _mm512_set1_ps(saturated);
     let ic = _mm512_set1_ps(inv_c.unwrap_or(0.0));
     let robust = inv_c.is_some();
     let z = _mm512_setzero_ps();
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     unsafe fn step(
         s: &mut [__m512; 10],
         k: __mmask16,
         i: usize,
-        ox: __m512,
-        oy: __m512,
-        p: [*const f32; 6],
+        p: [*const f32; 7],
         ic: Option<__m512>,
         sat: __m512,
     ) {
-        let [gx, gy, r, t, v, m] = p;
+        let [gx, gy, gt, r, t, v, m] = p;
         let z = _mm512_setzero_ps();
         let rr = load(k, r.add(i));
         let mk = load(k, m.add(i));
@@ -576,8 +587,7 @@ pub(super) unsafe fn rigid_normal(
         let hot = _mm512_cmp_ps_mask::<_CMP_GE_OQ>(load(k, t.add(i)), sat)
             | _mm512_cmp_ps_mask::<_CMP_GE_OQ>(load(k, v.add(i)), sat);
         let w = _mm512_mask_blend_ps(hot, w, z);
-        let (x, y) = (load(k, gx.add(i)), load(k, gy.add(i)));
-        let j2 = _mm512_fmsub_ps(ox, y, _mm512_mul_ps(oy, x));
+        let (x, y, j2) = (load(k, gx.add(i)), load(k, gy.add(i)), load(k, gt.add(i)));
         let (w0, w1, w2) = (
             _mm512_mul_ps(w, x),
             _mm512_mul_ps(w, y),
@@ -594,22 +604,58 @@ pub(super) unsafe fn rigid_normal(
         s[8] = _mm512_fmadd_ps(w2, rr, s[8]);
         s[9] = _mm512_add_ps(s[9], w);
     }
-    let p = [gx, gy, r, t, v, m];
+    let p = [gx, gy, gt, r, t, v, m];
     let (mut a, mut b) = ([z; 10], [z; 10]);
     let ic = robust.then_some(ic);
-    for row in 0..win {
-        let oy = _mm512_set1_ps(row as f32 - hw as f32);
-        let mut cb = 0;
-        while cb < wp {
-            let ox = _mm512_add_ps(lane, _mm512_set1_ps(cb as f32 - hw as f32));
-            step(&mut a, lanes(wp - cb), row * wp + cb, ox, oy, p, ic, sat);
-            cb += 16;
-            if cb < wp {
-                let ox = _mm512_add_ps(lane, _mm512_set1_ps(cb as f32 - hw as f32));
-                step(&mut b, lanes(wp - cb), row * wp + cb, ox, oy, p, ic, sat);
-                cb += 16;
-            }
+    let mut i = 0;
+    while i < n {
+        step(&mut a, lanes(n - i), i, p, ic, sat);
+        i += 16;
+        if i < n {
+            step(&mut b, lanes(n - i), i, p, ic, sat);
+            i += 16;
         }
     }
-    [0, 1, 2, 3, 4, 5, 6, 7, 8, 9].map(|j| _mm512_reduce_add_ps(_mm512_add_ps(a[j], b[j])))
+    // (A loop, not `map`: the closure would not be inlined into this AVX-512 function.)
+    let mut out = [0f32; 10];
+    for (j, o) in out.iter_mut().enumerate() {
+        *o = _mm512_reduce_add_ps(_mm512_add_ps(a[j], b[j]));
+    }
+    out
+}
+
+/// `super::central_gradients`: a row of the window is one 16-lane block and one masked to the
+/// rest; each element as `super::avx::central_gradients` makes it.
+#[target_feature(enable = "avx512f,avx512bw,avx2,fma")]
+pub(super) unsafe fn central_gradients(
+    patch: *const f32,
+    win: usize,
+    wp: usize,
+    m: *const f32,
+    gx: *mut f32,
+    gy: *mut f32,
+    gt: *mut f32,
+) {
+    let pw = super::patch_width(wp);
+    let half = _mm512_set1_ps(0.5);
+    let lane = lane_index();
+    let hw = (win / 2) as f32;
+    for r in 0..win {
+        let mid = patch.add((r + 1) * pw + 1);
+        let oy = _mm512_set1_ps(r as f32 - hw);
+        let mut c = 0;
+        while c < wp {
+            let k = lanes(wp - c);
+            let i = r * wp + c;
+            let mk = _mm512_mul_ps(load(k, m.add(i)), half);
+            let dx = _mm512_sub_ps(load(k, mid.add(c + 1)), load(k, mid.add(c).sub(1)));
+            let dy = _mm512_sub_ps(load(k, mid.add(c + pw)), load(k, mid.add(c).sub(pw)));
+            let (x, y) = (_mm512_mul_ps(mk, dx), _mm512_mul_ps(mk, dy));
+            _mm512_mask_storeu_ps(gx.add(i), k, x);
+            _mm512_mask_storeu_ps(gy.add(i), k, y);
+            let ox = _mm512_add_ps(lane, _mm512_set1_ps(c as f32 - hw));
+            _mm512_mask_storeu_ps(gt.add(i), k, _mm512_fmsub_ps(ox, y, _mm512_mul_ps(oy, x)));
+            c += 16;
+        }
+    }
 }
