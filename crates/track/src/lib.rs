@@ -611,8 +611,11 @@ impl Scratch {
 }
 
 /// Motion (pixels of a level) the backward pass of the forward–backward check is trusted to recover
-/// on one level from a start at no motion: each further level doubles it.
-const FB_LEVEL_REACH_PX: f32 = 1.0;
+/// on one level from a start at no motion: each further level doubles it. (1 px until session 15:
+/// a feature that moved 1-2 px then read the second level too, which made that level of both
+/// frames' pyramids in nearly every frame; with 2 px the forward–backward outcome of every point
+/// of both sequences of `scripts/compare_opencv.py` is the same, and so are their tracks.)
+const FB_LEVEL_REACH_PX: f32 = 2.0;
 
 /// The backward pass's finest level stops when its update is below this fraction of the
 /// forward–backward threshold (or the tracker's epsilon if larger): its result is only compared
