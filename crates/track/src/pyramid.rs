@@ -6,7 +6,7 @@
 //!
 //! The coarse levels are made when a feature first reads them ([`Pyramid::level`]): a feature
 //! found where its motion predicts it needs the finest level alone (the forward–backward pass of
-//! a feature that moved more than a pixel needs the next one), so the coarsest levels are often
+//! a feature that moved more than two pixels needs the next one), so the coarse levels are often
 //! not made at all. Their content does not depend on when they are made.
 
 use std::sync::{Mutex, OnceLock};

@@ -765,7 +765,8 @@ pub(crate) fn central_gradients(
             let ox = c as f32 - hw;
             gx[k] = m[k] * (0.5 * (patch[mid + 1] - patch[mid - 1]));
             gy[k] = m[k] * (0.5 * (patch[mid + pw] - patch[mid - pw]));
-            gt[k] = ox.mul_add(gy[k], -(oy * gx[k]));
+            // (Not `mul_add`: without FMA, where this loop runs, that is a library call.)
+            gt[k] = ox * gy[k] - oy * gx[k];
         }
     }
     Some(())

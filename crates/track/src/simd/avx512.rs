@@ -50,6 +50,17 @@ unsafe fn floor(v: __m512) -> __m512 {
     _mm512_roundscale_ps::<{ _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC }>(v)
 }
 
+/// The sums of two sets of accumulators, lane by lane and then across the lanes: `a[j] + b[j]`.
+/// (A loop, not `map`: a closure would not be inlined into the AVX-512 functions.)
+#[inline(always)]
+unsafe fn reduce_pairs<const N: usize>(a: &[__m512; N], b: &[__m512; N]) -> [f32; N] {
+    let mut out = [0f32; N];
+    for (j, o) in out.iter_mut().enumerate() {
+        *o = _mm512_reduce_add_ps(_mm512_add_ps(a[j], b[j]));
+    }
+    out
+}
+
 /// Lane indices 0..16.
 #[inline(always)]
 unsafe fn lane_index() -> __m512 {
@@ -189,12 +200,7 @@ unsafe fn template_sums(
         step(&mut a, lanes(n - i), at(i), c0);
         i += 16;
     }
-    // (A loop, not `map`: the closure would not be inlined into this AVX-512 function.)
-    let mut out = [0f32; 9];
-    for (j, o) in out.iter_mut().enumerate() {
-        *o = _mm512_reduce_add_ps(_mm512_add_ps(a[j], b[j]));
-    }
-    out
+    reduce_pairs(&a, &b)
 }
 
 /// The translational sums' accumulation of one vector: `s += [m v, m v^2, gx v, gy v]`.
@@ -272,7 +278,7 @@ pub(super) unsafe fn window_sums(
         }
         cb += 16;
     }
-    [0, 1, 2, 3].map(|i| _mm512_reduce_add_ps(_mm512_add_ps(a[i], b[i])))
+    reduce_pairs(&a, &b)
 }
 
 /// Horizontal lerps of a row of 24 window columns, `(columns 0..16, columns 16..24)`, from the
@@ -337,7 +343,7 @@ unsafe fn window_sums24(
         );
         (h0a, h0b) = (h1a, h1b);
     }
-    [0, 1, 2, 3].map(|i| _mm512_reduce_add_ps(_mm512_add_ps(a[i], b[i])))
+    reduce_pairs(&a, &b)
 }
 
 /// `super::sample_window`.
@@ -410,12 +416,7 @@ pub(super) unsafe fn window_stats(
         step(&mut a, lanes(n - i), v.add(i), t.add(i), m.add(i), cv);
         i += 16;
     }
-    // (A loop, not `map`: the closure would not be inlined into this AVX-512 function.)
-    let mut out = [0f32; 3];
-    for (j, o) in out.iter_mut().enumerate() {
-        *o = _mm512_reduce_add_ps(_mm512_add_ps(a[j], b[j]));
-    }
-    out
+    reduce_pairs(&a, &b)
 }
 
 /// `super::abs_residual`.
@@ -616,12 +617,7 @@ pub(super) unsafe fn rigid_normal(
             i += 16;
         }
     }
-    // (A loop, not `map`: the closure would not be inlined into this AVX-512 function.)
-    let mut out = [0f32; 10];
-    for (j, o) in out.iter_mut().enumerate() {
-        *o = _mm512_reduce_add_ps(_mm512_add_ps(a[j], b[j]));
-    }
-    out
+    reduce_pairs(&a, &b)
 }
 
 /// `super::central_gradients`: a row of the window is one 16-lane block and one masked to the
