@@ -307,8 +307,10 @@ impl Detector {
         }
         let thr = (cfg.quality_level * max).max(f32::MIN_POSITIVE);
         // One pixel more than the tracker's margin, so that rounding cannot put a new feature out of
-        // view at once.
-        let m = cfg.margin.max(0.0).floor() as usize + 1;
+        // view at once; and no closer to the edge than the response's support (the Sobel
+        // derivatives and the block), within which it reads replicated border pixels, not the
+        // scene.
+        let m = (cfg.margin.max(0.0).floor() as usize + 1).max(cfg.block_size / 2 + 1);
         if w <= 2 * m || h <= 2 * m {
             return;
         }

@@ -213,9 +213,14 @@ pub struct TrackerParams {
     pub rotation_refinement: bool,
     /// Largest gain (and smallest, inverted) the compensation may apply: 2.
     pub max_gain: f32,
-    /// A feature whose position comes closer than this to the image's edge is
-    /// [`Status::OutOfView`]; features are detected from one pixel further in. Pixels: 1 (so
-    /// features are detected from 2 px of the edge on).
+    /// A feature whose position comes closer than this to the image's edge (the outermost pixel
+    /// centres) is [`Status::OutOfView`]; features are detected from one pixel further in, and no
+    /// closer than the detector's support (`block_size / 2 + 1`, within which the response reads
+    /// replicated border pixels). Pixels: 0.5, the tracker's own uncertainty there (the 60-frame
+    /// p95 endpoint error of `scripts/compare_opencv.sh` is 0.4-0.5 px): a feature reported in
+    /// view lies on the image, and one on the outermost pixel's inner half is kept (features are
+    /// detected from 2 px of the edge on; a margin of 1 lost such points, one of 0 reported
+    /// points up to 0.3 px beyond the edge as tracked: `docs/benchmarks.md`, session 16).
     pub border_margin: f32,
     /// Add new features (new ids) where features were lost, every `redetect_every` frames: off.
     pub redetect: bool,
@@ -253,7 +258,7 @@ impl Default for TrackerParams {
             illumination: true,
             rotation_refinement: true,
             max_gain: 2.0,
-            border_margin: 1.0,
+            border_margin: 0.5,
             redetect: false,
             redetect_every: 10,
             focus: FocusParams::default(),

@@ -137,11 +137,14 @@ pub(crate) fn still_matches(
     if (q[0] - r.origin[0]).hypot(q[1] - r.origin[1]) < MIN_TRAVEL_PX {
         return true;
     }
+    let (sn, cs) = r.turn.sin_cos();
+    if patch_is_cut(level, q, cs, sn) {
+        return cut_patch_matches(level, q, r, noise_var, min);
+    }
     // The turned patch, sampled by the rigid refinement's vector kernel in rows of `ROW` values
     // (the first `2 HW + 1` of each are the patch's); the scalar sampler where that kernel's wider
     // reach leaves the padded image.
     let mut rows = [0.0f32; PADDED_LEN];
-    let (sn, cs) = r.turn.sin_cos();
     let sampler = simd::RotSample {
         img: &level.img,
         stride: level.stride,
@@ -197,6 +200,68 @@ pub(crate) fn still_matches(
     corrected >= min
 }
 
+/// Whether the `9 x 9` patch around `c`, turned by `(cs, sn)`, reaches beyond the image's outermost
+/// pixel centres (into the replicated border).
+fn patch_is_cut(level: &Level, c: [f32; 2], cs: f32, sn: f32) -> bool {
+    let h = HW as f32;
+    let (maxx, maxy) = ((level.w - 1) as f32, (level.h - 1) as f32);
+    [(-h, -h), (h, -h), (-h, h), (h, h)]
+        .iter()
+        .any(|&(fx, fy)| {
+            let x = c[0] + cs * fx - sn * fy;
+            let y = c[1] + sn * fx + cs * fy;
+            !(x >= 0.0 && y >= 0.0 && x <= maxx && y <= maxy)
+        })
+}
+
+/// [`still_matches`] for a patch cut by the image's edge: the correlation over the samples that lie
+/// on the image. The replicated border does not move with the scene, and a feature near the edge
+/// would otherwise lose its correlation to pixels it never had (a point moving out of the view is
+/// lost when it leaves it, `OutOfView`). With fewer than half the samples on the image there is too
+/// little left to judge, and the feature passes (the frame-to-frame tests decide).
+fn cut_patch_matches(level: &Level, q: [f32; 2], r: &Reference, noise_var: f32, min: f32) -> bool {
+    let Some(now) = sample(level, q, r.turn) else {
+        return true;
+    };
+    let (sn, cs) = r.turn.sin_cos();
+    let h = HW as f32;
+    let (maxx, maxy) = ((level.w - 1) as f32, (level.h - 1) as f32);
+    let (mut n, mut sa, mut saa, mut sb, mut sbb, mut sab) = (0.0f32, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for (i, &v) in now.iter().enumerate() {
+        let (fx, fy) = ((i % (2 * HW + 1)) as f32 - h, (i / (2 * HW + 1)) as f32 - h);
+        let x = q[0] + cs * fx - sn * fy;
+        let y = q[1] + sn * fx + cs * fy;
+        if !(x >= 0.0 && y >= 0.0 && x <= maxx && y <= maxy) {
+            continue;
+        }
+        let a = r.centred[(i / (2 * HW + 1)) * ROW + i % (2 * HW + 1)];
+        let b = v - r.mean;
+        n += 1.0;
+        sa += a;
+        saa += a * a;
+        sb += b;
+        sbb += b * b;
+        sab += a * b;
+    }
+    if n < 0.5 * LEN as f32 {
+        return true;
+    }
+    let saa = saa - sa * sa / n;
+    let sbb = sbb - sb * sb / n;
+    if !(saa > 0.0 && sbb > 0.0) {
+        return true;
+    }
+    let ncc = (sab - sa * sb / n) / (saa * sbb).sqrt();
+    let corrected = crate::lk::noise_corrected(
+        ncc,
+        saa / n,
+        noise_var * r.noise_factor,
+        sbb / n,
+        noise_var * MEAN_BILINEAR_NOISE,
+    );
+    corrected >= min
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -234,5 +299,35 @@ mod tests {
         assert!(!still_matches(po.level(0), q, &r, 0.0, 0.7));
         // Near its origin a feature is not monitored.
         assert!(still_matches(po.level(0), [50.2, 60.1], &r, 0.0, 0.7));
+    }
+
+    #[test]
+    fn a_patch_cut_by_the_edge_is_judged_on_the_image() {
+        // The texture moved right by 20.5 px: a point detected 21.5 px from the right edge is now
+        // a pixel from it, and its patch reaches 3 px into the replicated border.
+        let tex = BlobTexture::new(11, 0.0, 0.0, 128.0, 128.0, 40.0, 200.0);
+        let a = tex.render(128, 128, |x, y| (x, y));
+        let b = tex.render(128, 128, |x, y| (x - 20.5, y));
+        let other =
+            BlobTexture::new(12, 0.0, 0.0, 128.0, 128.0, 40.0, 200.0)
+                .render(128, 128, |x, y| (x, y));
+        let (pa, pb, po) = (level0(&a), level0(&b), level0(&other));
+        let p = [105.5f32, 64.0];
+        let r = reference(pa.level(0), p).unwrap();
+        let q = [126.0f32, 64.0];
+        assert!(patch_is_cut(pb.level(0), q, 1.0, 0.0));
+        assert!(still_matches(pb.level(0), q, &r, 0.0, 0.9));
+        assert!(!still_matches(po.level(0), q, &r, 0.0, 0.7));
+        // Counted over the whole patch, the border's replicated columns pull it down.
+        let now = sample(pb.level(0), q, 0.0).unwrap();
+        let (mut sab, mut sbb, mut sb) = (0.0f32, 0.0f32, 0.0f32);
+        for (i, v) in now.iter().enumerate() {
+            let a = r.centred[(i / (2 * HW + 1)) * ROW + i % (2 * HW + 1)];
+            sab += a * (v - r.mean);
+            sb += v - r.mean;
+            sbb += (v - r.mean) * (v - r.mean);
+        }
+        let whole = sab / (r.energy * (sbb - sb * sb / LEN as f32)).sqrt();
+        assert!(whole < 0.9, "the whole patch correlates at {whole}");
     }
 }
