@@ -50,7 +50,10 @@
 //!   it: a faint texture, a few grey levels of contrast in noise of 1–2, correlates at 0.6–0.8 with
 //!   itself one frame later however well it is aligned, and is not lost for that (a flat occluder
 //!   leaves no correlation to correct; saturated pixels count as noise-free, so a window clipped
-//!   by a highlight or the lighting drift gets no allowance).
+//!   by a highlight or the lighting drift gets no allowance). Also Diverged: a feature whose
+//!   centre no longer looks as at its detection ([`TrackerParams::min_appearance_correlation`])
+//!   and whose detection patch is not found again within 2 px (when it is, the feature stays
+//!   tracked where the patch is: the window had drifted with another surface; `monitor`).
 //! - [`Status::ForwardBackward`]: tracking the new position back to the previous frame misses the
 //!   start by more than [`TrackerParams::fb_threshold`].
 //!
@@ -187,8 +190,10 @@ pub struct TrackerParams {
     /// refinement measured) with its appearance at detection, corrected for the frames' noise as
     /// `min_correlation`, once it has moved: `Some(0.7)`; `None` turns the test off (it is also
     /// off without `rotation_refinement`, which measures the turn). Below it the feature is
-    /// [`Status::Diverged`]: something else now lies under its point, typically a moving outline
-    /// that covered it a pixel per frame, which the frame-to-frame tests cannot see (see the
+    /// [`Status::Diverged`] unless its detection patch matches again within 2 px (it is then
+    /// tracked there: the window had drifted): something else now lies under its point, typically
+    /// a moving outline that covered it a pixel per frame, which the frame-to-frame tests cannot
+    /// see (see the
     /// `monitor` module; on the simulated scissors no point is then tracked while hidden,
     /// `docs/benchmarks.md`).
     pub min_appearance_correlation: Option<f32>,
@@ -1027,13 +1032,22 @@ impl Tracker {
         // A feature that entered an ignored pixel of the region's mask is lost.
         self.params.region.mark_masked(&mut self.results);
 
-        // A feature whose centre no longer looks as at its detection is lost (`monitor`).
+        // A feature whose centre no longer looks as at its detection is lost (`monitor`), unless
+        // its reference patch is found again near it: then the frame-to-frame estimate had
+        // drifted (the window straddled another surface) and the feature is where its patch is.
         if let Some(min) = self.params.monitoring() {
             let level = self.next.level(0);
+            let noise_var = self.lk.noise_var;
             for (res, r) in self.results.iter_mut().zip(&self.refs) {
-                if let (Status::Tracked, Some(r)) = (res.0, r) {
-                    if !monitor::still_matches(level, res.1, r, self.lk.noise_var, min) {
-                        res.0 = Status::Diverged;
+                let (Status::Tracked, Some(r)) = (res.0, r) else {
+                    continue;
+                };
+                if monitor::appearance(level, res.1, r, noise_var).is_some_and(|c| c < min) {
+                    // (Realigning features that still pass, below a correlation of 0.8 or 0.9,
+                    // made more gross errors on the simulated push: `docs/benchmarks.md`.)
+                    match monitor::realign(level, res.1, r, noise_var, min) {
+                        Some(q) => res.1 = q,
+                        None => res.0 = Status::Diverged,
                     }
                 }
             }

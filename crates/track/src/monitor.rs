@@ -17,6 +17,13 @@
 //! Of the features that moved and ended within 1 px of the truth, none fell below 0.7 in any frame
 //! (the least was 0.77). Of those more than 3 px off, 58–68 % did
 //! ([`crate::TrackerParams::min_appearance_correlation`], 0.7 by default).
+//!
+//! A feature that fails the test is looked for by its patch ([`realign`]) within 2 px, and stays
+//! tracked where the patch matches again: the frame-to-frame window beside another surface
+//! (the scissors' pivot) drifts a tenth of a pixel per frame towards that surface's motion until
+//! the centre fails, while the point itself is in view beside it. On the simulated push of
+//! `scripts/compare_opencv.sh` this keeps 10 more of the 447 points seen in every frame (398 ->
+//! 407 of them within 1 px of the truth), with no more gross errors and none tracked while hidden.
 
 use crate::lk::bilinear_noise_factor;
 use crate::pyramid::Level;
@@ -123,10 +130,9 @@ pub(crate) fn reference(level: &Level, p: [f32; 2]) -> Option<Reference> {
     })
 }
 
-/// Whether a feature now at `q` in `level` still looks like its reference: the correlation of the
-/// two patches, corrected for the frames' pixel noise of variance `noise_var` (as the tracker's own
-/// correlation test, [`crate::lk::noise_corrected`]), is at least `min`. A feature near where it
-/// was detected, or whose patch leaves the image, passes (the other tests decide).
+/// Whether a feature now at `q` in `level` still looks like its reference: its [`appearance`] is
+/// at least `min`, or not judged.
+#[cfg(test)]
 pub(crate) fn still_matches(
     level: &Level,
     q: [f32; 2],
@@ -134,12 +140,21 @@ pub(crate) fn still_matches(
     noise_var: f32,
     min: f32,
 ) -> bool {
+    appearance(level, q, r, noise_var).is_none_or(|c| c >= min)
+}
+
+/// How a feature now at `q` in `level` looks like its reference: the correlation of the two
+/// patches, corrected for the frames' pixel noise of variance `noise_var` (as the tracker's own
+/// correlation test, [`crate::lk::noise_corrected`]). `None` (not judged: the other tests decide)
+/// for a feature near where it was detected, a flat patch, or a patch that leaves the padded image
+/// or has less than half its samples on the image.
+pub(crate) fn appearance(level: &Level, q: [f32; 2], r: &Reference, noise_var: f32) -> Option<f32> {
     if (q[0] - r.origin[0]).hypot(q[1] - r.origin[1]) < MIN_TRAVEL_PX {
-        return true;
+        return None;
     }
     let (sn, cs) = r.turn.sin_cos();
     if patch_is_cut(level, q, cs, sn) {
-        return cut_patch_matches(level, q, r, noise_var, min);
+        return cut_patch_appearance(level, q, r, noise_var);
     }
     // The turned patch, sampled by the rigid refinement's vector kernel in rows of `ROW` values
     // (the first `2 HW + 1` of each are the patch's); the scalar sampler where that kernel's wider
@@ -155,9 +170,7 @@ pub(crate) fn still_matches(
         wp: ROW,
     };
     if sampler.sample(q, cs, sn, &mut rows).is_none() {
-        let Some(now) = sample(level, q, r.turn) else {
-            return true;
-        };
+        let now = sample(level, q, r.turn)?;
         for (row, patch) in rows.chunks_exact_mut(ROW).zip(now.chunks_exact(2 * HW + 1)) {
             row[..2 * HW + 1].copy_from_slice(patch);
         }
@@ -187,17 +200,16 @@ pub(crate) fn still_matches(
     let saa = r.energy;
     if !(saa > 0.0 && sbb > 0.0) {
         // A flat patch: nothing to compare (the low-texture test is the tracker's).
-        return true;
+        return None;
     }
     let ncc = sab / (saa * sbb).sqrt();
-    let corrected = crate::lk::noise_corrected(
+    Some(crate::lk::noise_corrected(
         ncc,
         saa / n,
         noise_var * r.noise_factor,
         sbb / n,
         noise_var * MEAN_BILINEAR_NOISE,
-    );
-    corrected >= min
+    ))
 }
 
 /// Whether the `9 x 9` patch around `c`, turned by `(cs, sn)`, reaches beyond the image's outermost
@@ -214,15 +226,13 @@ fn patch_is_cut(level: &Level, c: [f32; 2], cs: f32, sn: f32) -> bool {
         })
 }
 
-/// [`still_matches`] for a patch cut by the image's edge: the correlation over the samples that lie
+/// [`appearance`] for a patch cut by the image's edge: the correlation over the samples that lie
 /// on the image. The replicated border does not move with the scene, and a feature near the edge
 /// would otherwise lose its correlation to pixels it never had (a point moving out of the view is
 /// lost when it leaves it, `OutOfView`). With fewer than half the samples on the image there is too
-/// little left to judge, and the feature passes (the frame-to-frame tests decide).
-fn cut_patch_matches(level: &Level, q: [f32; 2], r: &Reference, noise_var: f32, min: f32) -> bool {
-    let Some(now) = sample(level, q, r.turn) else {
-        return true;
-    };
+/// little left to judge.
+fn cut_patch_appearance(level: &Level, q: [f32; 2], r: &Reference, noise_var: f32) -> Option<f32> {
+    let now = sample(level, q, r.turn)?;
     let (sn, cs) = r.turn.sin_cos();
     let h = HW as f32;
     let (maxx, maxy) = ((level.w - 1) as f32, (level.h - 1) as f32);
@@ -244,22 +254,140 @@ fn cut_patch_matches(level: &Level, q: [f32; 2], r: &Reference, noise_var: f32, 
         sab += a * b;
     }
     if n < 0.5 * LEN as f32 {
-        return true;
+        return None;
     }
     let saa = saa - sa * sa / n;
     let sbb = sbb - sb * sb / n;
     if !(saa > 0.0 && sbb > 0.0) {
-        return true;
+        return None;
     }
     let ncc = (sab - sa * sb / n) / (saa * sbb).sqrt();
-    let corrected = crate::lk::noise_corrected(
+    Some(crate::lk::noise_corrected(
         ncc,
         saa / n,
         noise_var * r.noise_factor,
         sbb / n,
         noise_var * MEAN_BILINEAR_NOISE,
+    ))
+}
+
+/// `v` less its mean.
+fn centre(v: &mut [f32; LEN]) {
+    let m = v.iter().sum::<f32>() / LEN as f32;
+    v.iter_mut().for_each(|x| *x -= m);
+}
+
+/// Most iterations of [`realign`].
+const REALIGN_ITERATIONS: usize = 20;
+/// [`realign`] stops when its update is below this, pixels.
+const REALIGN_EPSILON_PX: f32 = 0.01;
+/// Farthest [`realign`] moves a feature, pixels: what the gradients of a `9 x 9` patch reach (a
+/// blob of the patch's scale is a few pixels across; beyond, a match would be another texture's).
+pub(crate) const REALIGN_REACH_PX: f32 = 2.0;
+/// [`realign`] accepts only a patch whose variance is at least this many times its noise's, in
+/// the reference and now: a correlation corrected by more than a factor of two is no evidence.
+const REALIGN_MIN_SIGNAL_TO_NOISE: f32 = 2.0;
+/// Largest gain [`realign`] applies (and smallest, inverted), as the tracker's.
+const REALIGN_MAX_GAIN: f32 = 2.0;
+
+/// Find the feature again by its reference appearance: align the reference patch, turned by its
+/// turn, with `level` near `q` (translation, Gauss–Newton, the patch's gain and bias compensated),
+/// and return where it matches with a noise-corrected correlation of at least `min` (a textured
+/// patch only, see [`REALIGN_MIN_SIGNAL_TO_NOISE`]; within [`REALIGN_REACH_PX`] of `q`).
+///
+/// Why: the frame-to-frame window is 21 pixels across, and near a moving outline part of it
+/// moves with the other surface. There its estimate drifts a tenth of a pixel per frame towards
+/// the other surface's motion (a point beside the scissors' pivot), and near the manipulator
+/// the window's tests fail while the point itself is in plain view (a board point with the arm's
+/// fingertip at its window's corner). The `9 x 9` patch of the point's own surface is where the
+/// point is: the feature stays tracked, at the patch's position, when it is found there (Matthews,
+/// Ishikawa & Baker, "The template update problem", PAMI 2004: correct the frame-to-frame estimate
+/// by the first template). A point something else now covers has no match and stays lost.
+pub(crate) fn realign(
+    level: &Level,
+    q: [f32; 2],
+    r: &Reference,
+    noise_var: f32,
+    min: f32,
+) -> Option<[f32; 2]> {
+    let (sn, cs) = r.turn.sin_cos();
+    let mut a = [0.0f32; LEN];
+    for (i, v) in a.iter_mut().enumerate() {
+        *v = r.centred[(i / (2 * HW + 1)) * ROW + i % (2 * HW + 1)];
+    }
+    centre(&mut a);
+    let saa: f32 = a.iter().map(|v| v * v).sum();
+    let mut p = q;
+    for _ in 0..REALIGN_ITERATIONS {
+        if patch_is_cut(level, p, cs, sn) {
+            return None;
+        }
+        let mut b = sample(level, p, r.turn)?;
+        let mut gx = sample(level, [p[0] + 0.5, p[1]], r.turn)?;
+        let mut gy = sample(level, [p[0], p[1] + 0.5], r.turn)?;
+        let xm = sample(level, [p[0] - 0.5, p[1]], r.turn)?;
+        let ym = sample(level, [p[0], p[1] - 0.5], r.turn)?;
+        for i in 0..LEN {
+            gx[i] -= xm[i];
+            gy[i] -= ym[i];
+        }
+        // The mean follows the shift: the Jacobian of the centred patch is the centred gradient.
+        centre(&mut b);
+        centre(&mut gx);
+        centre(&mut gy);
+        let sbb: f32 = b.iter().map(|v| v * v).sum();
+        let gain = if sbb > 0.0 { (saa / sbb).sqrt() } else { 1.0 };
+        let gain = gain.clamp(1.0 / REALIGN_MAX_GAIN, REALIGN_MAX_GAIN);
+        let (mut hxx, mut hxy, mut hyy, mut bx, mut by) = (0.0f32, 0.0, 0.0, 0.0, 0.0);
+        for i in 0..LEN {
+            let e = a[i] - gain * b[i];
+            let (jx, jy) = (gain * gx[i], gain * gy[i]);
+            hxx += jx * jx;
+            hxy += jx * jy;
+            hyy += jy * jy;
+            bx += jx * e;
+            by += jy * e;
+        }
+        let det = hxx * hyy - hxy * hxy;
+        if !(det > 0.0 && det.is_finite()) {
+            return None;
+        }
+        let d = [(hyy * bx - hxy * by) / det, (hxx * by - hxy * bx) / det];
+        p = [p[0] + d[0], p[1] + d[1]];
+        if !((p[0] - q[0]).hypot(p[1] - q[1]) <= REALIGN_REACH_PX) {
+            return None;
+        }
+        if d[0].hypot(d[1]) < REALIGN_EPSILON_PX {
+            break;
+        }
+    }
+    if patch_is_cut(level, p, cs, sn) {
+        return None;
+    }
+    let mut b = sample(level, p, r.turn)?;
+    centre(&mut b);
+    let (sbb, sab) = b
+        .iter()
+        .zip(&a)
+        .fold((0.0f32, 0.0f32), |(bb, ab), (&x, &y)| {
+            (bb + x * x, ab + x * y)
+        });
+    if !(saa > 0.0 && sbb > 0.0) {
+        return None;
+    }
+    let n = LEN as f32;
+    // The mean takes one of the samples' degrees of freedom, and as much of their noise.
+    let dof = (n - 1.0) / n;
+    let (noise_ref, noise_now) = (
+        noise_var * r.noise_factor * dof,
+        noise_var * MEAN_BILINEAR_NOISE * dof,
     );
-    corrected >= min
+    let (var_ref, var_now) = (saa / n, sbb / n);
+    let textured = var_ref >= REALIGN_MIN_SIGNAL_TO_NOISE * noise_ref
+        && var_now >= REALIGN_MIN_SIGNAL_TO_NOISE * noise_now;
+    let ncc = sab / (saa * sbb).sqrt();
+    let corrected = crate::lk::noise_corrected(ncc, var_ref, noise_ref, var_now, noise_now);
+    (textured && corrected >= min).then_some(p)
 }
 
 #[cfg(test)]
@@ -299,6 +427,42 @@ mod tests {
         assert!(!still_matches(po.level(0), q, &r, 0.0, 0.7));
         // Near its origin a feature is not monitored.
         assert!(still_matches(po.level(0), [50.2, 60.1], &r, 0.0, 0.7));
+    }
+
+    #[test]
+    fn a_drifted_estimate_is_realigned_on_the_reference_and_a_covered_one_is_not() {
+        let tex = BlobTexture::new(5, 0.0, 0.0, 128.0, 128.0, 40.0, 200.0);
+        let a = tex.render(128, 128, |x, y| (x, y));
+        // The texture turned by 0.2 rad about (64, 64), brighter and with more contrast.
+        let (s, c) = 0.2f32.sin_cos();
+        let b = tex.render(128, 128, |x, y| {
+            let (dx, dy) = (x - 64.0, y - 64.0);
+            (64.0 + c * dx + s * dy, 64.0 - s * dx + c * dy)
+        });
+        let b = crate::GrayImage::from_fn(128, 128, |x, y| 1.2 * b.get(x, y).unwrap_or(0.0) + 10.0);
+        let (pa, pb) = (level0(&a), level0(&b));
+        let p = [48.0f32, 70.0];
+        let mut r = reference(pa.level(0), p).unwrap();
+        r.turn = 0.2;
+        let (dx, dy) = (p[0] - 64.0, p[1] - 64.0);
+        let truth = [64.0 + c * dx - s * dy, 64.0 + s * dx + c * dy];
+        // An estimate 1.2 px off, as a window straddling another surface leaves it.
+        let drifted = [truth[0] + 0.9, truth[1] - 0.8];
+        let q = realign(pb.level(0), drifted, &r, 1.0, 0.7).expect("found again");
+        let err = (q[0] - truth[0]).hypot(q[1] - truth[1]);
+        assert!(err < 0.05, "realigned {err} px from the truth");
+        // From beyond the reach, or where a flat occluder now lies, nothing is found.
+        let far = [truth[0] + 2.4, truth[1] + 1.8];
+        assert!(realign(pb.level(0), far, &r, 1.0, 0.7).is_none());
+        let covered = crate::GrayImage::from_fn(128, 128, |x, y| {
+            if (x as f32 - truth[0]).abs() < 12.0 && (y as f32 - truth[1]).abs() < 12.0 {
+                40.0
+            } else {
+                b.get(x, y).unwrap_or(0.0)
+            }
+        });
+        let pc = level0(&covered);
+        assert!(realign(pc.level(0), drifted, &r, 1.0, 0.7).is_none());
     }
 
     #[test]
