@@ -354,7 +354,8 @@ pub(crate) fn realign(
         }
         let d = [(hyy * bx - hxy * by) / det, (hxx * by - hxy * bx) / det];
         p = [p[0] + d[0], p[1] + d[1]];
-        if !((p[0] - q[0]).hypot(p[1] - q[1]) <= REALIGN_REACH_PX) {
+        let off = (p[0] - q[0]).hypot(p[1] - q[1]);
+        if off.is_nan() || off > REALIGN_REACH_PX {
             return None;
         }
         if d[0].hypot(d[1]) < REALIGN_EPSILON_PX {
