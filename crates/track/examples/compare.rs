@@ -131,13 +131,17 @@ fn config(name: &str) -> Res<TrackerParams> {
             min_appearance_correlation: None,
             ..d
         },
+        "norealign" => TrackerParams {
+            realign: false,
+            ..d
+        },
         "nopredict" => TrackerParams {
             predict_motion: false,
             ..d
         },
         _ => {
             return Err(format!(
-                "unknown --config {name:?} (default, opencv, nofb, norigid, nonoise, nomonitor, nopredict)"
+                "unknown --config {name:?} (default, opencv, nofb, norigid, nonoise, nomonitor, norealign, nopredict)"
             ))
         }
     })

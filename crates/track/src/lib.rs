@@ -52,7 +52,7 @@
 //!   leaves no correlation to correct; saturated pixels count as noise-free, so a window clipped
 //!   by a highlight or the lighting drift gets no allowance). Also Diverged: a feature whose
 //!   centre no longer looks as at its detection ([`TrackerParams::min_appearance_correlation`])
-//!   and whose detection patch is not found again within 2 px (when it is, the feature stays
+//!   and whose detection patch is not found again within 1.5 px (when it is, the feature stays
 //!   tracked where the patch is: the window had drifted with another surface; `monitor`).
 //! - [`Status::ForwardBackward`]: tracking the new position back to the previous frame misses the
 //!   start by more than [`TrackerParams::fb_threshold`].
@@ -190,13 +190,18 @@ pub struct TrackerParams {
     /// refinement measured) with its appearance at detection, corrected for the frames' noise as
     /// `min_correlation`, once it has moved: `Some(0.7)`; `None` turns the test off (it is also
     /// off without `rotation_refinement`, which measures the turn). Below it the feature is
-    /// [`Status::Diverged`] unless its detection patch matches again within 2 px (it is then
+    /// [`Status::Diverged`] unless its detection patch matches again within 1.5 px (it is then
     /// tracked there: the window had drifted): something else now lies under its point, typically
     /// a moving outline that covered it a pixel per frame, which the frame-to-frame tests cannot
     /// see (see the
     /// `monitor` module; on the simulated scissors no point is then tracked while hidden,
     /// `docs/benchmarks.md`).
     pub min_appearance_correlation: Option<f32>,
+    /// A feature failing the appearance test (`min_appearance_correlation`) is looked for by its
+    /// detection patch within 1.5 px, and stays tracked where the patch matches again well: on. The
+    /// window beside another surface drifts towards that surface's motion until the test fails
+    /// while the point itself is in view (see the `monitor` module). Off, such a feature is lost.
+    pub realign: bool,
     /// Standard deviation of the frames' pixel noise, grey levels, for the correlation's noise
     /// correction: `None` (the default) estimates it from the first frame (Immerkær's operator,
     /// median of its response; see the `noise` module); `Some(0.0)` turns the correction off.
@@ -257,6 +262,7 @@ impl Default for TrackerParams {
             max_residual: 20.0,
             min_correlation: 0.8,
             min_appearance_correlation: Some(0.7),
+            realign: true,
             noise_sigma: None,
             fb_threshold: Some(1.0),
             predict_motion: true,
@@ -1045,7 +1051,13 @@ impl Tracker {
                 if monitor::appearance(level, res.1, r, noise_var).is_some_and(|c| c < min) {
                     // (Realigning features that still pass, below a correlation of 0.8 or 0.9,
                     // made more gross errors on the simulated push: `docs/benchmarks.md`.)
-                    match monitor::realign(level, res.1, r, noise_var, min) {
+                    let found = if self.params.realign {
+                        let accept = min.max(monitor::REALIGN_MIN_CORRELATION);
+                        monitor::realign(level, res.1, r, noise_var, accept)
+                    } else {
+                        None
+                    };
+                    match found {
                         Some(q) => res.1 = q,
                         None => res.0 = Status::Diverged,
                     }

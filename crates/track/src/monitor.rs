@@ -18,12 +18,13 @@
 //! (the least was 0.77). Of those more than 3 px off, 58–68 % did
 //! ([`crate::TrackerParams::min_appearance_correlation`], 0.7 by default).
 //!
-//! A feature that fails the test is looked for by its patch ([`realign`]) within 2 px, and stays
-//! tracked where the patch matches again: the frame-to-frame window beside another surface
-//! (the scissors' pivot) drifts a tenth of a pixel per frame towards that surface's motion until
-//! the centre fails, while the point itself is in view beside it. On the simulated push of
-//! `scripts/compare_opencv.sh` this keeps 10 more of the 447 points seen in every frame (398 ->
-//! 407 of them within 1 px of the truth), with no more gross errors and none tracked while hidden.
+//! A feature that fails the test is looked for by its patch ([`realign`]) within 1.5 px, and stays
+//! tracked where the patch matches again well ([`REALIGN_MIN_CORRELATION`]): the frame-to-frame
+//! window beside another surface (the scissors' pivot) drifts a tenth of a pixel per frame towards
+//! that surface's motion until the centre fails, while the point itself is in view beside it. On
+//! the simulated push of `scripts/compare_opencv.sh` this keeps 4 more of the 447 points seen in
+//! every frame (398 -> 402 of them within 1 px of the truth), with no more gross errors and none
+//! tracked while hidden.
 
 use crate::lk::bilinear_noise_factor;
 use crate::pyramid::Level;
@@ -281,9 +282,17 @@ fn centre(v: &mut [f32; LEN]) {
 const REALIGN_ITERATIONS: usize = 20;
 /// [`realign`] stops when its update is below this, pixels.
 const REALIGN_EPSILON_PX: f32 = 0.01;
-/// Farthest [`realign`] moves a feature, pixels: what the gradients of a `9 x 9` patch reach (a
-/// blob of the patch's scale is a few pixels across; beyond, a match would be another texture's).
-pub(crate) const REALIGN_REACH_PX: f32 = 2.0;
+/// Farthest [`realign`] moves a feature, pixels. The drifts it corrects on the simulated pushes
+/// were 0.6-2 px when the monitor caught them; a feature the monitor catches later is already
+/// farther off than a 9x9 patch's gradients lead back, and what the patch finds within reach of
+/// it is a look-alike of its texture (the wood table's grain, the board's dust). With 2 px, 5 of
+/// the toy's (seed 1) features kept that way went on to more than 5 px off; with 1.5 px and
+/// [`REALIGN_MIN_CORRELATION`], none (`docs/benchmarks.md`, session 16).
+pub(crate) const REALIGN_REACH_PX: f32 = 1.5;
+/// Least noise-corrected correlation at which a realigned patch is accepted: more than the
+/// monitor's threshold asks of a feature that was never off. Matches found again on the feature's
+/// own surface correlate at 0.85-1 but for a few; look-alikes mostly at 0.7-0.85.
+pub(crate) const REALIGN_MIN_CORRELATION: f32 = 0.85;
 /// [`realign`] accepts only a patch whose variance is at least this many times its noise's, in
 /// the reference and now: a correlation corrected by more than a factor of two is no evidence.
 const REALIGN_MIN_SIGNAL_TO_NOISE: f32 = 2.0;

@@ -1,8 +1,10 @@
-//! Two of the tracker's defaults against the simulator's ground truth. Appearance monitoring
+//! Three of the tracker's defaults against the simulator's ground truth. Appearance monitoring
 //! (`TrackerParams::min_appearance_correlation`): on a simulated push it loses points that ended far
 //! from their surface, and keeps nearly all that ended on it. Motion prediction
 //! (`TrackerParams::predict_motion`): it keeps at least as many points on their surface as starting
-//! every point at no motion on the full pyramid, and drags no more away.
+//! every point at no motion on the full pyramid, and drags no more away. Realignment
+//! (`TrackerParams::realign`): features the monitor would lose are found again by their patch,
+//! and more points end on their surface, with no more over 5 px from it.
 
 use articulate_sim::{Scene, SceneSpec};
 use articulate_track::{GrayImage, Tracker, TrackerParams};
@@ -114,4 +116,46 @@ fn motion_prediction_keeps_as_many_points_on_their_surface_and_drags_no_more() {
             "{object}: {bad_p} points over 3 px off with prediction, {bad_r} without"
         );
     }
+}
+
+#[test]
+fn realignment_keeps_more_points_on_their_surface_and_drags_no_more() {
+    let (mut good_total, mut good_plain_total) = (0, 0);
+    for (object, seed) in [("toy", 1u64), ("scissors", 0), ("stapler", 2)] {
+        let (frames, truth) = exploration(object, seed);
+        let realigned = end_errors(&frames, &truth, TrackerParams::default());
+        let plain = end_errors(
+            &frames,
+            &truth,
+            TrackerParams {
+                realign: false,
+                ..TrackerParams::default()
+            },
+        );
+        let (good, good_plain) = (
+            count(&realigned, &|e| e <= 1.0),
+            count(&plain, &|e| e <= 1.0),
+        );
+        let (bad, bad_plain) = (count(&realigned, &|e| e > 3.0), count(&plain, &|e| e > 3.0));
+        let (gross, gross_plain) = (count(&realigned, &|e| e > 5.0), count(&plain, &|e| e > 5.0));
+        eprintln!(
+            "{object} seed {seed}: within 1 px {good_plain} -> {good}, over 3 px {bad_plain} -> {bad}, over 5 px {gross_plain} -> {gross} (without -> with realignment)"
+        );
+        assert!(
+            good >= good_plain,
+            "{object}: {good} points within 1 px with realignment, {good_plain} without"
+        );
+        // Gross errors as `scripts/compare_opencv.sh` counts them (over 5 px). (Over 3 px the toy
+        // has one more: 7 -> 8, a feature 2-3 px off when realigned.)
+        assert!(
+            gross <= gross_plain,
+            "{object}: {gross} points over 5 px off with realignment, {gross_plain} without"
+        );
+        good_total += good;
+        good_plain_total += good_plain;
+    }
+    assert!(
+        good_total > good_plain_total,
+        "realignment kept no more points on their surface ({good_total} against {good_plain_total})"
+    );
 }
