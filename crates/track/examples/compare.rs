@@ -131,8 +131,8 @@ fn config(name: &str) -> Res<TrackerParams> {
             min_appearance_correlation: None,
             ..d
         },
-        "norealign" => TrackerParams {
-            realign: false,
+        "realign" => TrackerParams {
+            realign: true,
             ..d
         },
         "nopredict" => TrackerParams {
@@ -141,7 +141,7 @@ fn config(name: &str) -> Res<TrackerParams> {
         },
         _ => {
             return Err(format!(
-                "unknown --config {name:?} (default, opencv, nofb, norigid, nonoise, nomonitor, norealign, nopredict)"
+                "unknown --config {name:?} (default, opencv, nofb, norigid, nonoise, nomonitor, realign, nopredict)"
             ))
         }
     })

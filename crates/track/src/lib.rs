@@ -51,9 +51,9 @@
 //!   itself one frame later however well it is aligned, and is not lost for that (a flat occluder
 //!   leaves no correlation to correct; saturated pixels count as noise-free, so a window clipped
 //!   by a highlight or the lighting drift gets no allowance). Also Diverged: a feature whose
-//!   centre no longer looks as at its detection ([`TrackerParams::min_appearance_correlation`])
-//!   and whose detection patch is not found again within 1.5 px (when it is, the feature stays
-//!   tracked where the patch is: the window had drifted with another surface; `monitor`).
+//!   centre no longer looks as at its detection ([`TrackerParams::min_appearance_correlation`];
+//!   with [`TrackerParams::realign`], only when its detection patch is not found again within
+//!   1.5 px: `monitor`).
 //! - [`Status::ForwardBackward`]: tracking the new position back to the previous frame misses the
 //!   start by more than [`TrackerParams::fb_threshold`].
 //!
@@ -190,17 +190,20 @@ pub struct TrackerParams {
     /// refinement measured) with its appearance at detection, corrected for the frames' noise as
     /// `min_correlation`, once it has moved: `Some(0.7)`; `None` turns the test off (it is also
     /// off without `rotation_refinement`, which measures the turn). Below it the feature is
-    /// [`Status::Diverged`] unless its detection patch matches again within 1.5 px (it is then
-    /// tracked there: the window had drifted): something else now lies under its point, typically
-    /// a moving outline that covered it a pixel per frame, which the frame-to-frame tests cannot
-    /// see (see the
+    /// [`Status::Diverged`] (unless [`TrackerParams::realign`] finds its detection patch again):
+    /// something else now lies under its point, typically a moving outline that covered it a pixel
+    /// per frame, which the frame-to-frame tests cannot see (see the
     /// `monitor` module; on the simulated scissors no point is then tracked while hidden,
     /// `docs/benchmarks.md`).
     pub min_appearance_correlation: Option<f32>,
     /// A feature failing the appearance test (`min_appearance_correlation`) is looked for by its
-    /// detection patch within 1.5 px, and stays tracked where the patch matches again well: on. The
-    /// window beside another surface drifts towards that surface's motion until the test fails
-    /// while the point itself is in view (see the `monitor` module). Off, such a feature is lost.
+    /// detection patch within 1.5 px, and stays tracked where the patch matches again well: off.
+    /// The window beside another surface drifts towards that surface's motion until the test
+    /// fails while the point itself is in view (see the `monitor` module); on, such a feature is
+    /// put back where its patch is. It keeps more points on their surface on the simulated pushes,
+    /// but a patch can also match a look-alike of its texture within reach, and in the pipeline it
+    /// split a link of the harsh-light pliers (seed 1) into two bodies, with dragged table
+    /// features: `docs/benchmarks.md`, session 16.
     pub realign: bool,
     /// Standard deviation of the frames' pixel noise, grey levels, for the correlation's noise
     /// correction: `None` (the default) estimates it from the first frame (Immerkær's operator,
@@ -262,7 +265,7 @@ impl Default for TrackerParams {
             max_residual: 20.0,
             min_correlation: 0.8,
             min_appearance_correlation: Some(0.7),
-            realign: true,
+            realign: false,
             noise_sigma: None,
             fb_threshold: Some(1.0),
             predict_motion: true,
@@ -520,6 +523,10 @@ pub struct TrackSummary {
     pub kept_to_end: u32,
     /// Features lost, by reason.
     pub lost: LostCounts,
+    /// Times a feature failing the appearance test was found again by its detection patch and
+    /// kept ([`TrackerParams::realign`]), summed over the frames.
+    #[serde(default)]
+    pub realigned: u32,
     /// Time per step, summed.
     pub timings: StepTimings,
 }
@@ -532,7 +539,8 @@ impl TrackSummary {
         let t = &self.timings;
         format!(
             "frames: {} ({}x{})\nfeatures: {} detected, {} kept to the end, {} lost \
-             (out of view {}, diverged {}, forward-backward {}, low texture {})\n\
+             (out of view {}, diverged {}, forward-backward {}, low texture {}); {} realigned by \
+             their detection patch\n\
              time per frame (ms): decode {:.2}, detect {:.2}, pyramid {:.2}, track {:.2}, write {:.2}, total {:.2}\n",
             self.frames,
             self.width,
@@ -544,6 +552,7 @@ impl TrackSummary {
             self.lost.diverged,
             self.lost.forward_backward,
             self.lost.low_texture,
+            self.realigned,
             per(t.decode),
             per(t.detect),
             per(t.pyramid),
@@ -594,6 +603,8 @@ pub struct Tracker {
     grid: (usize, usize),
     cell_target: Vec<u32>,
     lost: LostCounts,
+    /// Realignments so far ([`TrackSummary::realigned`]).
+    realigned: u32,
     timings: StepTimings,
     last: FrameStats,
 }
@@ -906,6 +917,7 @@ impl Tracker {
             grid,
             cell_target: vec![0; grid.0 * grid.1],
             lost: LostCounts::default(),
+            realigned: 0,
             timings: StepTimings::default(),
             last: FrameStats {
                 frame: 0,
@@ -1039,8 +1051,9 @@ impl Tracker {
         self.params.region.mark_masked(&mut self.results);
 
         // A feature whose centre no longer looks as at its detection is lost (`monitor`), unless
-        // its reference patch is found again near it: then the frame-to-frame estimate had
-        // drifted (the window straddled another surface) and the feature is where its patch is.
+        // (`realign`) its reference patch is found again near it: then the frame-to-frame
+        // estimate had drifted (the window straddled another surface) and the feature is where its
+        // patch is.
         if let Some(min) = self.params.monitoring() {
             let level = self.next.level(0);
             let noise_var = self.lk.noise_var;
@@ -1058,7 +1071,10 @@ impl Tracker {
                         None
                     };
                     match found {
-                        Some(q) => res.1 = q,
+                        Some(q) => {
+                            res.1 = q;
+                            self.realigned += 1;
+                        }
                         None => res.0 = Status::Diverged,
                     }
                 }
@@ -1201,6 +1217,7 @@ impl Tracker {
             features_detected: self.next_id,
             kept_to_end: self.ids.len() as u32,
             lost: self.lost,
+            realigned: self.realigned,
             timings: self.timings,
         }
     }

@@ -18,13 +18,16 @@
 //! (the least was 0.77). Of those more than 3 px off, 58–68 % did
 //! ([`crate::TrackerParams::min_appearance_correlation`], 0.7 by default).
 //!
-//! A feature that fails the test is looked for by its patch ([`realign`]) within 1.5 px, and stays
-//! tracked where the patch matches again well ([`REALIGN_MIN_CORRELATION`]): the frame-to-frame
+//! With [`crate::TrackerParams::realign`] (off by default), a feature that fails the test is
+//! looked for by its patch ([`realign`]) within 1.5 px, and stays tracked where the patch matches
+//! again well ([`REALIGN_MIN_CORRELATION`]): the frame-to-frame
 //! window beside another surface (the scissors' pivot) drifts a tenth of a pixel per frame towards
 //! that surface's motion until the centre fails, while the point itself is in view beside it. On
 //! the simulated push of `scripts/compare_opencv.sh` this keeps 4 more of the 447 points seen in
 //! every frame (398 -> 402 of them within 1 px of the truth), with no more gross errors and none
-//! tracked while hidden.
+//! tracked while hidden. It is off because a patch can also match a look-alike of its texture:
+//! in the pipeline it split a link of the harsh-light pliers into two bodies
+//! (`docs/benchmarks.md`, session 16).
 
 use crate::lk::bilinear_noise_factor;
 use crate::pyramid::Level;
@@ -412,25 +415,34 @@ mod tests {
         p
     }
 
+    /// `tex` turned by `theta` about (64, 64), 128 x 128.
+    fn turned(tex: &BlobTexture, theta: f32) -> crate::GrayImage {
+        let (s, c) = theta.sin_cos();
+        tex.render(128, 128, |x, y| {
+            let (dx, dy) = (x - 64.0, y - 64.0);
+            (64.0 + c * dx + s * dy, 64.0 - s * dx + c * dy)
+        })
+    }
+
+    /// Where `p` goes when the texture turns by `theta` about (64, 64).
+    fn turned_point(p: [f32; 2], theta: f32) -> [f32; 2] {
+        let (s, c) = theta.sin_cos();
+        let (dx, dy) = (p[0] - 64.0, p[1] - 64.0);
+        [64.0 + c * dx - s * dy, 64.0 + s * dx + c * dy]
+    }
+
     #[test]
     fn a_turned_and_moved_texture_matches_and_another_does_not() {
         let tex = BlobTexture::new(7, 0.0, 0.0, 128.0, 128.0, 40.0, 200.0);
         let a = tex.render(128, 128, |x, y| (x, y));
-        // The texture turned by 0.3 rad about (64, 64).
-        let (s, c) = 0.3f32.sin_cos();
-        let b = tex.render(128, 128, |x, y| {
-            let (dx, dy) = (x - 64.0, y - 64.0);
-            (64.0 + c * dx + s * dy, 64.0 - s * dx + c * dy)
-        });
+        let b = turned(&tex, 0.3);
         let other =
             BlobTexture::new(8, 0.0, 0.0, 128.0, 128.0, 40.0, 200.0)
                 .render(128, 128, |x, y| (x, y));
         let (pa, pb, po) = (level0(&a), level0(&b), level0(&other));
         let p = [50.0f32, 60.0];
         let mut r = reference(pa.level(0), p).unwrap();
-        // Where the point went.
-        let (dx, dy) = (p[0] - 64.0, p[1] - 64.0);
-        let q = [64.0 + c * dx - s * dy, 64.0 + s * dx + c * dy];
+        let q = turned_point(p, 0.3);
         r.turn = 0.3;
         assert!(still_matches(pb.level(0), q, &r, 0.0, 0.9));
         // Without the turn the patch matches less well; another texture not at all.
@@ -443,19 +455,14 @@ mod tests {
     fn a_drifted_estimate_is_realigned_on_the_reference_and_a_covered_one_is_not() {
         let tex = BlobTexture::new(5, 0.0, 0.0, 128.0, 128.0, 40.0, 200.0);
         let a = tex.render(128, 128, |x, y| (x, y));
-        // The texture turned by 0.2 rad about (64, 64), brighter and with more contrast.
-        let (s, c) = 0.2f32.sin_cos();
-        let b = tex.render(128, 128, |x, y| {
-            let (dx, dy) = (x - 64.0, y - 64.0);
-            (64.0 + c * dx + s * dy, 64.0 - s * dx + c * dy)
-        });
+        // The texture turned by 0.2 rad, brighter and with more contrast.
+        let b = turned(&tex, 0.2);
         let b = crate::GrayImage::from_fn(128, 128, |x, y| 1.2 * b.get(x, y).unwrap_or(0.0) + 10.0);
         let (pa, pb) = (level0(&a), level0(&b));
         let p = [48.0f32, 70.0];
         let mut r = reference(pa.level(0), p).unwrap();
         r.turn = 0.2;
-        let (dx, dy) = (p[0] - 64.0, p[1] - 64.0);
-        let truth = [64.0 + c * dx - s * dy, 64.0 + s * dx + c * dy];
+        let truth = turned_point(p, 0.2);
         // An estimate 1.2 px off, as a window straddling another surface leaves it.
         let drifted = [truth[0] + 0.9, truth[1] - 0.8];
         let q = realign(pb.level(0), drifted, &r, 1.0, 0.7).expect("found again");

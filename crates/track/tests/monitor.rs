@@ -1,10 +1,11 @@
-//! Three of the tracker's defaults against the simulator's ground truth. Appearance monitoring
+//! Two of the tracker's defaults against the simulator's ground truth. Appearance monitoring
 //! (`TrackerParams::min_appearance_correlation`): on a simulated push it loses points that ended far
 //! from their surface, and keeps nearly all that ended on it. Motion prediction
 //! (`TrackerParams::predict_motion`): it keeps at least as many points on their surface as starting
-//! every point at no motion on the full pyramid, and drags no more away. Realignment
-//! (`TrackerParams::realign`): features the monitor would lose are found again by their patch,
-//! and more points end on their surface, with no more over 5 px from it.
+//! every point at no motion on the full pyramid, and drags no more away. And one option,
+//! realignment (`TrackerParams::realign`, off by default): features the monitor would lose are
+//! found again by their patch, and more points end on their surface, with no more over 5 px from
+//! it.
 
 use articulate_sim::{Scene, SceneSpec};
 use articulate_track::{GrayImage, Tracker, TrackerParams};
@@ -123,15 +124,15 @@ fn realignment_keeps_more_points_on_their_surface_and_drags_no_more() {
     let (mut good_total, mut good_plain_total) = (0, 0);
     for (object, seed) in [("toy", 1u64), ("scissors", 0), ("stapler", 2)] {
         let (frames, truth) = exploration(object, seed);
-        let realigned = end_errors(&frames, &truth, TrackerParams::default());
-        let plain = end_errors(
+        let realigned = end_errors(
             &frames,
             &truth,
             TrackerParams {
-                realign: false,
+                realign: true,
                 ..TrackerParams::default()
             },
         );
+        let plain = end_errors(&frames, &truth, TrackerParams::default());
         let (good, good_plain) = (
             count(&realigned, &|e| e <= 1.0),
             count(&plain, &|e| e <= 1.0),
