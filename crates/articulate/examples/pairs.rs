@@ -64,7 +64,7 @@ fn main() {
     for p in &set.pairs {
         let mut ids = p.bodies;
         ids.sort();
-        if want.map_or(true, |w| w == ids) {
+        if want.is_none_or(|w| w == ids) {
             println!("{}", serde_json::to_string_pretty(p).expect("json"));
         }
     }

@@ -78,6 +78,9 @@ struct Case {
 const CORRUPT: &[&str] = &["bad magic", "damaged", "corrupt"];
 const TRUNCATED: &[&str] = &["truncated"];
 
+/// The arguments a binary takes for an input path and an output path.
+type ArgsFor = Box<dyn Fn(&str, &Path) -> Vec<String>>;
+
 /// A binary that reads a stage file, and how to call it on `input` writing into `out`.
 struct Reader {
     binary: &'static str,
@@ -85,7 +88,7 @@ struct Reader {
     /// The kind of file it reads.
     reads: &'static str,
     /// Arguments for an input path and an output path.
-    args: Box<dyn Fn(&str, &Path) -> Vec<String>>,
+    args: ArgsFor,
     /// Whether it writes `out` (checked absent after a failure).
     writes: bool,
 }
