@@ -201,9 +201,21 @@ pub(crate) fn appearance(level: &Level, q: [f32; 2], r: &Reference, noise_var: f
         bb.iter().sum::<f32>(),
     );
     let sbb = sbb - sb * sb / n;
-    let saa = r.energy;
+    corrected_correlation(sab, r.energy, sbb, n, r, noise_var)
+}
+
+/// The noise-corrected correlation of a reference and a patch from their centred sums over `n`
+/// samples (`sab`, `saa`, `sbb`); `None` for a flat patch: nothing to compare (the low-texture
+/// test is the tracker's).
+fn corrected_correlation(
+    sab: f32,
+    saa: f32,
+    sbb: f32,
+    n: f32,
+    r: &Reference,
+    noise_var: f32,
+) -> Option<f32> {
     if !(saa > 0.0 && sbb > 0.0) {
-        // A flat patch: nothing to compare (the low-texture test is the tracker's).
         return None;
     }
     let ncc = sab / (saa * sbb).sqrt();
@@ -260,19 +272,8 @@ fn cut_patch_appearance(level: &Level, q: [f32; 2], r: &Reference, noise_var: f3
     if n < 0.5 * LEN as f32 {
         return None;
     }
-    let saa = saa - sa * sa / n;
-    let sbb = sbb - sb * sb / n;
-    if !(saa > 0.0 && sbb > 0.0) {
-        return None;
-    }
-    let ncc = (sab - sa * sb / n) / (saa * sbb).sqrt();
-    Some(crate::lk::noise_corrected(
-        ncc,
-        saa / n,
-        noise_var * r.noise_factor,
-        sbb / n,
-        noise_var * MEAN_BILINEAR_NOISE,
-    ))
+    let (saa, sbb) = (saa - sa * sa / n, sbb - sb * sb / n);
+    corrected_correlation(sab - sa * sb / n, saa, sbb, n, r, noise_var)
 }
 
 /// `v` less its mean.
