@@ -1066,7 +1066,7 @@ impl Tracker {
                     // made more gross errors on the simulated push: `docs/benchmarks.md`.)
                     let found = if self.params.realign {
                         let accept = min.max(monitor::REALIGN_MIN_CORRELATION);
-                        monitor::realign(level, res.1, r, noise_var, accept)
+                        monitor::realign(level, res.1, r, noise_var, accept, self.params.max_gain)
                     } else {
                         None
                     };

@@ -66,6 +66,22 @@ pub(crate) struct Reference {
     pub turn: f32,
 }
 
+impl Reference {
+    /// `centred` without the row padding: sample `i` of the patch, row-major.
+    fn values(&self) -> [f32; LEN] {
+        std::array::from_fn(|i| self.centred[(i / (2 * HW + 1)) * ROW + i % (2 * HW + 1)])
+    }
+}
+
+/// Whether the sample at `(fx, fy)` of the patch around `c`, turned by `(cs, sn)`, lies on the
+/// image (within its outermost pixel centres).
+#[inline]
+fn on_image(level: &Level, c: [f32; 2], cs: f32, sn: f32, fx: f32, fy: f32) -> bool {
+    let x = c[0] + cs * fx - sn * fy;
+    let y = c[1] + sn * fx + cs * fy;
+    x >= 0.0 && y >= 0.0 && x <= (level.w - 1) as f32 && y <= (level.h - 1) as f32
+}
+
 /// The `9 x 9` patch of `level` around `c`, turned by `theta`, bilinear; `None` when a sample
 /// falls outside the padded image.
 pub(crate) fn sample(level: &Level, c: [f32; 2], theta: f32) -> Option<[f32; LEN]> {
@@ -232,14 +248,9 @@ fn corrected_correlation(
 /// pixel centres (into the replicated border).
 fn patch_is_cut(level: &Level, c: [f32; 2], cs: f32, sn: f32) -> bool {
     let h = HW as f32;
-    let (maxx, maxy) = ((level.w - 1) as f32, (level.h - 1) as f32);
     [(-h, -h), (h, -h), (-h, h), (h, h)]
         .iter()
-        .any(|&(fx, fy)| {
-            let x = c[0] + cs * fx - sn * fy;
-            let y = c[1] + sn * fx + cs * fy;
-            !(x >= 0.0 && y >= 0.0 && x <= maxx && y <= maxy)
-        })
+        .any(|&(fx, fy)| !on_image(level, c, cs, sn, fx, fy))
 }
 
 /// [`appearance`] for a patch cut by the image's edge: the correlation over the samples that lie
@@ -251,16 +262,12 @@ fn cut_patch_appearance(level: &Level, q: [f32; 2], r: &Reference, noise_var: f3
     let now = sample(level, q, r.turn)?;
     let (sn, cs) = r.turn.sin_cos();
     let h = HW as f32;
-    let (maxx, maxy) = ((level.w - 1) as f32, (level.h - 1) as f32);
     let (mut n, mut sa, mut saa, mut sb, mut sbb, mut sab) = (0.0f32, 0.0, 0.0, 0.0, 0.0, 0.0);
-    for (i, &v) in now.iter().enumerate() {
+    for (i, (&v, &a)) in now.iter().zip(&r.values()).enumerate() {
         let (fx, fy) = ((i % (2 * HW + 1)) as f32 - h, (i / (2 * HW + 1)) as f32 - h);
-        let x = q[0] + cs * fx - sn * fy;
-        let y = q[1] + sn * fx + cs * fy;
-        if !(x >= 0.0 && y >= 0.0 && x <= maxx && y <= maxy) {
+        if !on_image(level, q, cs, sn, fx, fy) {
             continue;
         }
-        let a = r.centred[(i / (2 * HW + 1)) * ROW + i % (2 * HW + 1)];
         let b = v - r.mean;
         n += 1.0;
         sa += a;
@@ -300,13 +307,12 @@ pub(crate) const REALIGN_MIN_CORRELATION: f32 = 0.85;
 /// [`realign`] accepts only a patch whose variance is at least this many times its noise's, in
 /// the reference and now: a correlation corrected by more than a factor of two is no evidence.
 const REALIGN_MIN_SIGNAL_TO_NOISE: f32 = 2.0;
-/// Largest gain [`realign`] applies (and smallest, inverted), as the tracker's.
-const REALIGN_MAX_GAIN: f32 = 2.0;
 
 /// Find the feature again by its reference appearance: align the reference patch, turned by its
 /// turn, with `level` near `q` (translation, Gauss–Newton, the patch's gain and bias compensated),
 /// and return where it matches with a noise-corrected correlation of at least `min` (a textured
-/// patch only, see [`REALIGN_MIN_SIGNAL_TO_NOISE`]; within [`REALIGN_REACH_PX`] of `q`).
+/// patch only, see [`REALIGN_MIN_SIGNAL_TO_NOISE`]; within [`REALIGN_REACH_PX`] of `q`). The gain
+/// is kept within `max_gain` and its inverse, as the tracker's ([`crate::TrackerParams::max_gain`]).
 ///
 /// Why: the frame-to-frame window is 21 pixels across, and near a moving outline part of it
 /// moves with the other surface. There its estimate drifts a tenth of a pixel per frame towards
@@ -322,14 +328,11 @@ pub(crate) fn realign(
     r: &Reference,
     noise_var: f32,
     min: f32,
+    max_gain: f32,
 ) -> Option<[f32; 2]> {
     let (sn, cs) = r.turn.sin_cos();
-    let mut a = [0.0f32; LEN];
-    for (i, v) in a.iter_mut().enumerate() {
-        *v = r.centred[(i / (2 * HW + 1)) * ROW + i % (2 * HW + 1)];
-    }
-    centre(&mut a);
-    let saa: f32 = a.iter().map(|v| v * v).sum();
+    // The reference is stored centred, with its sum of squares.
+    let (a, saa) = (r.values(), r.energy);
     let mut p = q;
     for _ in 0..REALIGN_ITERATIONS {
         if patch_is_cut(level, p, cs, sn) {
@@ -350,7 +353,7 @@ pub(crate) fn realign(
         centre(&mut gy);
         let sbb: f32 = b.iter().map(|v| v * v).sum();
         let gain = if sbb > 0.0 { (saa / sbb).sqrt() } else { 1.0 };
-        let gain = gain.clamp(1.0 / REALIGN_MAX_GAIN, REALIGN_MAX_GAIN);
+        let gain = gain.clamp(1.0 / max_gain, max_gain);
         let (mut hxx, mut hxy, mut hyy, mut bx, mut by) = (0.0f32, 0.0, 0.0, 0.0, 0.0);
         for i in 0..LEN {
             let e = a[i] - gain * b[i];
@@ -466,12 +469,12 @@ mod tests {
         let truth = turned_point(p, 0.2);
         // An estimate 1.2 px off, as a window straddling another surface leaves it.
         let drifted = [truth[0] + 0.9, truth[1] - 0.8];
-        let q = realign(pb.level(0), drifted, &r, 1.0, 0.7).expect("found again");
+        let q = realign(pb.level(0), drifted, &r, 1.0, 0.7, 2.0).expect("found again");
         let err = (q[0] - truth[0]).hypot(q[1] - truth[1]);
         assert!(err < 0.05, "realigned {err} px from the truth");
         // From beyond the reach, or where a flat occluder now lies, nothing is found.
         let far = [truth[0] + 2.4, truth[1] + 1.8];
-        assert!(realign(pb.level(0), far, &r, 1.0, 0.7).is_none());
+        assert!(realign(pb.level(0), far, &r, 1.0, 0.7, 2.0).is_none());
         let covered = crate::GrayImage::from_fn(128, 128, |x, y| {
             if (x as f32 - truth[0]).abs() < 12.0 && (y as f32 - truth[1]).abs() < 12.0 {
                 40.0
@@ -480,7 +483,7 @@ mod tests {
             }
         });
         let pc = level0(&covered);
-        assert!(realign(pc.level(0), drifted, &r, 1.0, 0.7).is_none());
+        assert!(realign(pc.level(0), drifted, &r, 1.0, 0.7, 2.0).is_none());
     }
 
     #[test]
@@ -503,8 +506,7 @@ mod tests {
         // Counted over the whole patch, the border's replicated columns pull it down.
         let now = sample(pb.level(0), q, 0.0).unwrap();
         let (mut sab, mut sbb, mut sb) = (0.0f32, 0.0f32, 0.0f32);
-        for (i, v) in now.iter().enumerate() {
-            let a = r.centred[(i / (2 * HW + 1)) * ROW + i % (2 * HW + 1)];
+        for (v, a) in now.iter().zip(r.values()) {
             sab += a * (v - r.mean);
             sb += v - r.mean;
             sbb += (v - r.mean) * (v - r.mean);

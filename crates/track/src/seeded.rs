@@ -80,7 +80,8 @@ impl Tracker {
                 .push(TrackPoint::tracked(i as u32, p[0], p[1]));
             t.ids.push(i as u32);
             t.pos.push(*p);
-            t.refs.push(crate::monitor::reference(t.prev.level(0), *p));
+            let r = t.reference(t.prev.level(0), *p);
+            t.refs.push(r);
         }
         t.next_id = points.len() as u32;
         t.motion = motions.to_vec();
