@@ -130,7 +130,11 @@ fn main() {
                 .or_insert(0) += 1;
         }
         println!("body {k}: {c:?}");
-        if b.vertices.len() < 12 {
+        let detail: usize = std::env::var("DETAIL")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(12);
+        if b.vertices.len() < detail {
             for &v in &b.vertices {
                 let f = &g.features[v as usize];
                 let p0 = f.positions[0];

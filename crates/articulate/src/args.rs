@@ -82,6 +82,13 @@ pub struct TrackArgs {
     /// within 5 px: docs/benchmarks.md).
     #[arg(long)]
     pub no_predict: bool,
+    /// Lose a feature as soon as it fails the frame tests. By default a feature whose window is
+    /// only partly covered (the robot's arm over one side of it, the point itself in view) is
+    /// matched again with the changed pixels given no weight, and followed that way while the
+    /// cover lasts (on the simulated scissors 4 more of the 447 points seen in every frame kept
+    /// within 1 px, no more gross or hidden ones: docs/benchmarks.md).
+    #[arg(long)]
+    pub no_rescue: bool,
     /// Track only the scene's features, without the focus pass that adds features where the
     /// first pass saw motion (the focus pass reads the frames twice, so stdin never has it).
     #[arg(long)]

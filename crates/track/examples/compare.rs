@@ -99,11 +99,13 @@ fn pool(threads: usize) -> Res<rayon::ThreadPool> {
 }
 
 /// The tracker's parameters: `default`, or `opencv` (the work OpenCV's calcOpticalFlowPyrLK does:
-/// every point from no motion on the full pyramid, no forward-backward check, no rigid refinement;
+/// every point from no motion on the full pyramid, no forward-backward check, no rigid refinement,
+/// no occlusion rescue;
 /// the residual and correlation tests stay, they cost one pass over the window), `nofb`,
 /// `norigid`, `nonoise` (the correlation test without its noise correction), `nomonitor` (the
 /// default without appearance monitoring, `TrackerParams::min_appearance_correlation`),
-/// `nopredict` (the default without motion prediction, `TrackerParams::predict_motion`).
+/// `nopredict` (the default without motion prediction, `TrackerParams::predict_motion`),
+/// `norescue` (the default without the occlusion rescue, `TrackerParams::occlusion_rescue`).
 fn config(name: &str) -> Res<TrackerParams> {
     let d = TrackerParams::default();
     Ok(match name {
@@ -113,6 +115,7 @@ fn config(name: &str) -> Res<TrackerParams> {
             rotation_refinement: false,
             min_appearance_correlation: None,
             predict_motion: false,
+            occlusion_rescue: false,
             ..d
         },
         "nofb" => TrackerParams {
@@ -139,9 +142,13 @@ fn config(name: &str) -> Res<TrackerParams> {
             predict_motion: false,
             ..d
         },
+        "norescue" => TrackerParams {
+            occlusion_rescue: false,
+            ..d
+        },
         _ => {
             return Err(format!(
-                "unknown --config {name:?} (default, opencv, nofb, norigid, nonoise, nomonitor, realign, nopredict)"
+                "unknown --config {name:?} (default, opencv, nofb, norigid, nonoise, nomonitor, realign, nopredict, norescue)"
             ))
         }
     })

@@ -320,6 +320,7 @@ fn add_summary(a: &mut TrackSummary, b: &TrackSummary) {
     a.lost.forward_backward += b.lost.forward_backward;
     a.lost.low_texture += b.lost.low_texture;
     a.realigned += b.realigned;
+    a.rescued += b.rescued;
     a.timings.add(&b.timings);
 }
 

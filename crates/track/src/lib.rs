@@ -29,7 +29,10 @@
 //!   (occlusion; the correlation corrected for the frames' noise, Spearman's correction for
 //!   attenuation, with the noise estimated from the first frame by Immerkær's operator, "Fast noise
 //!   variance estimation", CVIU 1996), and the forward–backward check of Kalal, Mikolajczyk &
-//!   Matas (ICPR 2010).
+//!   Matas (ICPR 2010). A feature failing them whose window is only partly covered (the arm over
+//!   one side of it) is matched again robustly (iteratively reweighted least squares with
+//!   Tukey's biweight) and followed that way while the cover lasts
+//!   ([`TrackerParams::occlusion_rescue`]).
 //!
 //! The paper this project follows (Katz & Brock, ICRA 2008) tracked the 500 most distinctive
 //! features with OpenCV's implementation; [`TrackerParams::default`] has those values.
@@ -56,6 +59,11 @@
 //!   1.5 px: `monitor`).
 //! - [`Status::ForwardBackward`]: tracking the new position back to the previous frame misses the
 //!   start by more than [`TrackerParams::fb_threshold`].
+//!
+//! With [`TrackerParams::occlusion_rescue`] (on), a feature ends `Diverged` or `ForwardBackward`
+//! only when the rescue's robust match fails too (with the status the frame tests gave), and a
+//! feature the robust match follows (its window still partly covered) ends `Diverged` when that
+//! match fails.
 //!
 //! Coordinates are those of the tracks stream: pixel `(i, j)` has its centre at `(i, j)`. Images
 //! are grey, `f32`, on the 0–255 scale ([`GrayImage`]). The inner loops use AVX2 and FMA when the
@@ -94,6 +102,7 @@ mod gray;
 mod lk;
 mod monitor;
 mod noise;
+mod occlusion;
 mod pyramid;
 mod region;
 mod rigid;
@@ -205,6 +214,13 @@ pub struct TrackerParams {
     /// split a link of the harsh-light pliers (seed 1) into two bodies, with dragged table
     /// features: `docs/benchmarks.md`, session 16.
     pub realign: bool,
+    /// A feature failing the residual, correlation or forward–backward test gets a second chance
+    /// with the pixels of its window that no longer follow it given no weight (the fingertip or
+    /// the arm over part of the window while the point itself is in view), and is kept when most
+    /// of the window and nearly all of its centre still match, those pixels correlate as
+    /// `min_correlation` asks, and the same robust match back to the previous frame returns
+    /// home: on (see the `occlusion` module).
+    pub occlusion_rescue: bool,
     /// Standard deviation of the frames' pixel noise, grey levels, for the correlation's noise
     /// correction: `None` (the default) estimates it from the first frame (Immerkær's operator,
     /// median of its response; see the `noise` module); `Some(0.0)` turns the correction off.
@@ -266,6 +282,7 @@ impl Default for TrackerParams {
             min_correlation: 0.8,
             min_appearance_correlation: Some(0.7),
             realign: false,
+            occlusion_rescue: true,
             noise_sigma: None,
             fb_threshold: Some(1.0),
             predict_motion: true,
@@ -527,6 +544,10 @@ pub struct TrackSummary {
     /// kept ([`TrackerParams::realign`]), summed over the frames.
     #[serde(default)]
     pub realigned: u32,
+    /// Times a feature was tracked by the occlusion rescue's robust match (its window partly
+    /// covered, [`TrackerParams::occlusion_rescue`]), summed over the frames.
+    #[serde(default)]
+    pub rescued: u32,
     /// Time per step, summed.
     pub timings: StepTimings,
 }
@@ -540,7 +561,7 @@ impl TrackSummary {
         format!(
             "frames: {} ({}x{})\nfeatures: {} detected, {} kept to the end, {} lost \
              (out of view {}, diverged {}, forward-backward {}, low texture {}); {} realigned by \
-             their detection patch\n\
+             their detection patch; {} tracked with their window partly covered\n\
              time per frame (ms): decode {:.2}, detect {:.2}, pyramid {:.2}, track {:.2}, write {:.2}, total {:.2}\n",
             self.frames,
             self.width,
@@ -553,6 +574,7 @@ impl TrackSummary {
             self.lost.forward_backward,
             self.lost.low_texture,
             self.realigned,
+            self.rescued,
             per(t.decode),
             per(t.detect),
             per(t.pyramid),
@@ -591,8 +613,12 @@ pub struct Tracker {
     /// Each alive feature's appearance at detection (`None` at the image's edge, or when
     /// monitoring is off: not monitored).
     refs: Vec<Option<monitor::Reference>>,
+    /// Each alive feature's window is partly covered: it was last tracked by the robust match of
+    /// the occlusion rescue, and is tracked by it until its whole window matches again (filled
+    /// with `false` for features added since the last step).
+    compromised: Vec<bool>,
     results: Vec<(Status, [f32; 2])>,
-    sorted: Vec<(Status, [f32; 2], f32)>,
+    sorted: Vec<(Status, [f32; 2], f32, Matched)>,
     order: Vec<u32>,
     next_id: u32,
     record: FrameRecord,
@@ -605,6 +631,8 @@ pub struct Tracker {
     lost: LostCounts,
     /// Realignments so far ([`TrackSummary::realigned`]).
     realigned: u32,
+    /// Features tracked by the occlusion rescue so far ([`TrackSummary::rescued`]).
+    rescued: u32,
     timings: StepTimings,
     last: FrameStats,
 }
@@ -625,6 +653,7 @@ struct Scratch {
     window: Window,
     joint: Vec<f32>,
     rigid: rigid::RigidScratch,
+    robust: occlusion::RobustScratch,
 }
 
 impl Scratch {
@@ -632,6 +661,7 @@ impl Scratch {
         Scratch {
             window: Window::new(win),
             rigid: rigid::RigidScratch::default(),
+            robust: occlusion::RobustScratch::default(),
             joint: Vec::new(),
         }
     }
@@ -700,7 +730,7 @@ const PREDICTED_FINE_REACH_PX: f32 = 1.0;
 /// not resolve (retrying those too kept more points but made more gross and hidden ones:
 /// `docs/benchmarks.md`).
 #[allow(clippy::too_many_arguments)]
-fn track_feature(
+fn track_feature_lk(
     prev: &Pyramid,
     next: &Pyramid,
     p: [f32; 2],
@@ -744,6 +774,102 @@ fn track_feature(
         retry @ (Status::Tracked, _, _) => retry,
         _ => first,
     }
+}
+
+/// How a feature's window was matched in a step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Matched {
+    /// By Lucas–Kanade and the frame tests ([`track_feature_lk`]).
+    Lk,
+    /// By the occlusion rescue's robust match; `covered`: part of the window still does not
+    /// match (the feature stays compromised).
+    Robust { covered: bool },
+}
+
+/// Track one feature `(position, last motion, window compromised)` from `prev` to `next`: by
+/// [`track_feature_lk`], or, for a feature whose window is partly covered (it failed the frame
+/// tests and the occlusion rescue kept it), by the rescue's robust match until its whole window
+/// matches again. The status, the new position (the old one when lost), the turn the rigid
+/// refinement measured, and how the window was matched.
+fn track_feature(
+    prev: &Pyramid,
+    next: &Pyramid,
+    (p, motion, compromised): ([f32; 2], [f32; 2], bool),
+    params: &TrackerParams,
+    cfg: &LkConfig,
+    size: (f32, f32),
+    scratch: &mut Scratch,
+) -> (Status, [f32; 2], f32, Matched) {
+    let rescuing = params.occlusion_rescue;
+    let result = if compromised && rescuing {
+        // The window is still partly covered: the frame-to-frame estimate would follow whatever
+        // covers it, which the frame tests, seeing it match, would not object to.
+        (Status::Diverged, p, 0.0)
+    } else {
+        track_feature_lk(prev, next, p, motion, params, cfg, size, scratch)
+    };
+    if !(rescuing && matches!(result.0, Status::Diverged | Status::ForwardBackward)) {
+        return (result.0, result.1, result.2, Matched::Lk);
+    }
+    let start = if params.predict_motion {
+        [p[0] + motion[0], p[1] + motion[1]]
+    } else {
+        p
+    };
+    match rescue(prev, next, p, start, params, cfg, size, scratch) {
+        // A feature the rescue kept is compromised: something is entering its window. It is
+        // released once a later robust match finds the whole window matching.
+        Some((q, clean)) => (
+            Status::Tracked,
+            q,
+            0.0,
+            Matched::Robust {
+                covered: !(compromised && clean),
+            },
+        ),
+        None => (result.0, result.1, result.2, Matched::Lk),
+    }
+}
+
+/// The occlusion rescue of a feature the frame tests lost ([`TrackerParams::occlusion_rescue`]):
+/// its new position when the robust match from `start` and back passes (see the `occlusion`
+/// module), and whether the whole window matched (the feature is no longer compromised).
+#[allow(clippy::too_many_arguments)]
+fn rescue(
+    prev: &Pyramid,
+    next: &Pyramid,
+    p: [f32; 2],
+    start: [f32; 2],
+    params: &TrackerParams,
+    cfg: &LkConfig,
+    size: (f32, f32),
+    scratch: &mut Scratch,
+) -> Option<([f32; 2], bool)> {
+    let rc = occlusion::RobustConfig {
+        win: params.window,
+        epsilon: cfg.epsilon,
+        noise_var: cfg.noise_var,
+    };
+    let (a, b) = (prev.level(0), next.level(0));
+    let fit = occlusion::robust_match(a, b, p, start, &rc, &mut scratch.robust)?;
+    let q = fit.pos;
+    let (wd, ht) = size;
+    let m = params.border_margin;
+    if !(fit.passes(params.min_correlation)
+        && q[0] >= m
+        && q[0] <= wd - 1.0 - m
+        && q[1] >= m
+        && q[1] <= ht - 1.0 - m)
+    {
+        return None;
+    }
+    if let Some(thr) = params.fb_threshold {
+        let back = occlusion::robust_match(b, a, q, p, &rc, &mut scratch.robust)?;
+        if (back.pos[0] - p[0]).hypot(back.pos[1] - p[1]) > thr {
+            return None;
+        }
+    }
+    Some((q, fit.is_clean()))
 }
 
 /// [`track_feature`] from `start` (level-0 coordinates in `next`) on at most `max_levels` pyramid
@@ -905,6 +1031,7 @@ impl Tracker {
             pos: Vec::new(),
             motion: Vec::new(),
             refs: Vec::new(),
+            compromised: Vec::new(),
             results: Vec::new(),
             sorted: Vec::new(),
             order: Vec::new(),
@@ -918,6 +1045,7 @@ impl Tracker {
             cell_target: vec![0; grid.0 * grid.1],
             lost: LostCounts::default(),
             realigned: 0,
+            rescued: 0,
             timings: StepTimings::default(),
             last: FrameStats {
                 frame: 0,
@@ -991,7 +1119,8 @@ impl Tracker {
         self.order.clear();
         self.order.extend(0..self.pos.len() as u32);
         self.motion.resize(self.pos.len(), [0.0; 2]);
-        let (pos, motion) = (&self.pos, &self.motion);
+        self.compromised.resize(self.pos.len(), false);
+        let (pos, motion, compromised) = (&self.pos, &self.motion, &self.compromised);
         let key = |i: &u32| {
             let p = pos[*i as usize];
             ((p[1].max(0.0) as u32) / 16, p[0].max(0.0) as u32, *i)
@@ -1017,17 +1146,18 @@ impl Tracker {
                     let slot = rayon::current_thread_index().unwrap_or(0) % pool.len();
                     let mut w = pool[slot].lock().unwrap_or_else(|e| e.into_inner());
                     let i = i as usize;
-                    track_feature(prev, next, pos[i], motion[i], params, cfg, size, &mut w)
+                    let feature = (pos[i], motion[i], compromised[i]);
+                    track_feature(prev, next, feature, params, cfg, size, &mut w)
                 })
                 .collect_into_vec(&mut self.sorted);
         } else {
             self.sorted.clear();
             for &i in &self.order {
+                let i = i as usize;
                 self.sorted.push(track_feature(
                     prev,
                     next,
-                    pos[i as usize],
-                    motion[i as usize],
+                    (pos[i], motion[i], compromised[i]),
                     params,
                     cfg,
                     size,
@@ -1038,8 +1168,12 @@ impl Tracker {
         self.results.clear();
         self.results
             .resize(self.pos.len(), (Status::Tracked, [0.0; 2]));
-        for (&i, &(status, pos, turn)) in self.order.iter().zip(&self.sorted) {
+        for (&i, &(status, pos, turn, matched)) in self.order.iter().zip(&self.sorted) {
             self.results[i as usize] = (status, pos);
+            self.compromised[i as usize] = matched == Matched::Robust { covered: true };
+            if status == Status::Tracked && matched != Matched::Lk {
+                self.rescued += 1;
+            }
             if let Some(r) = &mut self.refs[i as usize] {
                 r.turn += turn;
             }
@@ -1097,6 +1231,7 @@ impl Tracker {
                 let old = self.pos[i];
                 self.motion[keep] = [pos[0] - old[0], pos[1] - old[1]];
                 self.pos[keep] = pos;
+                self.compromised[keep] = self.compromised[i];
                 self.refs.swap(keep, i);
                 keep += 1;
             } else {
@@ -1115,6 +1250,7 @@ impl Tracker {
         self.pos.truncate(keep);
         self.motion.truncate(keep);
         self.refs.truncate(keep);
+        self.compromised.truncate(keep);
 
         let mut detected = 0;
         if self.params.redetect && index % self.params.redetect_every == 0 {
@@ -1218,6 +1354,7 @@ impl Tracker {
             kept_to_end: self.ids.len() as u32,
             lost: self.lost,
             realigned: self.realigned,
+            rescued: self.rescued,
             timings: self.timings,
         }
     }

@@ -1,8 +1,11 @@
-//! Two of the tracker's defaults against the simulator's ground truth. Appearance monitoring
+//! Three of the tracker's defaults against the simulator's ground truth. Appearance monitoring
 //! (`TrackerParams::min_appearance_correlation`): on a simulated push it loses points that ended far
 //! from their surface, and keeps nearly all that ended on it. Motion prediction
 //! (`TrackerParams::predict_motion`): it keeps at least as many points on their surface as starting
-//! every point at no motion on the full pyramid, and drags no more away. And one option,
+//! every point at no motion on the full pyramid, and drags no more away. The occlusion rescue
+//! (`TrackerParams::occlusion_rescue`): features whose window the manipulator partly covers are
+//! kept on their surface (the pocket knife's saw, under the fingertip), with no more points over
+//! 5 px from it. And one option,
 //! realignment (`TrackerParams::realign`, off by default): features the monitor would lose are
 //! found again by their patch, and more points end on their surface, with no more over 5 px from
 //! it.
@@ -32,9 +35,11 @@ fn end_errors(
         .collect()
 }
 
-/// The frames (grey) and ground truth of a paper scene's exploratory push.
+/// The frames (grey) and ground truth of a paper scene's (or a scene family's) exploratory push.
 fn exploration(object: &str, seed: u64) -> (Vec<GrayImage>, articulate_sim::GroundTruth) {
-    let spec = SceneSpec::paper(object).unwrap();
+    let spec = SceneSpec::paper(object)
+        .or_else(|| articulate_sim::family_spec(object))
+        .unwrap();
     let mut scene = Scene::new(&spec, seed).unwrap();
     let frames = scene
         .explore()
@@ -158,5 +163,41 @@ fn realignment_keeps_more_points_on_their_surface_and_drags_no_more() {
     assert!(
         good_total > good_plain_total,
         "realignment kept no more points on their surface ({good_total} against {good_plain_total})"
+    );
+}
+
+#[test]
+fn the_occlusion_rescue_keeps_more_points_on_their_surface_and_drags_no_more() {
+    let (mut good_total, mut good_plain_total) = (0, 0);
+    for (object, seed) in [("toy", 1u64), ("scissors", 0), ("pocket-knife", 1)] {
+        let (frames, truth) = exploration(object, seed);
+        let rescued = end_errors(&frames, &truth, TrackerParams::default());
+        let plain = end_errors(
+            &frames,
+            &truth,
+            TrackerParams {
+                occlusion_rescue: false,
+                ..TrackerParams::default()
+            },
+        );
+        let (good, good_plain) = (count(&rescued, &|e| e <= 1.0), count(&plain, &|e| e <= 1.0));
+        let (gross, gross_plain) = (count(&rescued, &|e| e > 5.0), count(&plain, &|e| e > 5.0));
+        eprintln!(
+            "{object} seed {seed}: within 1 px {good_plain} -> {good}, over 5 px {gross_plain} -> {gross} (without -> with the rescue)"
+        );
+        assert!(
+            good >= good_plain,
+            "{object}: {good} points within 1 px with the rescue, {good_plain} without"
+        );
+        assert!(
+            gross <= gross_plain,
+            "{object}: {gross} points over 5 px off with the rescue, {gross_plain} without"
+        );
+        good_total += good;
+        good_plain_total += good_plain;
+    }
+    assert!(
+        good_total > good_plain_total,
+        "the rescue kept no more points on their surface ({good_total} against {good_plain_total})"
     );
 }

@@ -43,6 +43,7 @@ fn run(args: Args) -> Result<(), CliError> {
         max_features: args.max_features,
         redetect: args.redetect,
         predict_motion: !args.no_predict,
+        occlusion_rescue: !args.no_rescue,
         ..TrackerParams::default()
     };
     if args.no_monitor {
