@@ -2046,3 +2046,19 @@ pub fn robust_rigid_fit(src: &[[f64; 2]], dst: &[[f64; 2]]) -> Option<articulate
     }
     rigid_fit(&s2, &d2).ok()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A loop within tolerance after an unmeasured push has not reached its target: the
+    /// configuration is only the command's prediction (the tests in `tests/task.rs` run it).
+    #[test]
+    fn an_unmeasured_last_push_does_not_reach_the_target() {
+        assert_eq!(arrival(true, false, 8), (true, None));
+        let (reached, reason) = arrival(true, true, 8);
+        assert!(!reached && reason.as_deref() == Some(UNMEASURED_END));
+        let (reached, reason) = arrival(false, false, 8);
+        assert!(!reached && reason.is_some_and(|r| r.contains("after 8 pushes")));
+    }
+}

@@ -173,7 +173,7 @@ fn weighted_stats(t: &[f32], v: &[f32], wt: &[f32]) -> Option<[f64; 5]> {
         st += (w * a) as f64;
         sv += (w * b) as f64;
     }
-    if !(sw > 0.0) {
+    if sw.is_nan() || sw <= 0.0 {
         return None;
     }
     let (mt, mv) = (st / sw, sv / sw);
@@ -324,7 +324,7 @@ fn residuals_and_weights(s: &mut RobustScratch, win: usize) -> Option<(f64, usiz
     for _ in 0..2 {
         // The weighted least-squares fit v = gain t + bias; a contrast inverted is no match.
         let [mt, mv, sdt, _, cov] = weighted_stats(&s.t, &s.v, &s.wt)?;
-        if !(sdt > 1e-3) {
+        if sdt.is_nan() || sdt <= 1e-3 {
             return None;
         }
         gain = cov / (sdt * sdt);
@@ -473,6 +473,6 @@ mod tests {
             &cfg,
             &mut s,
         );
-        assert!(fit.map_or(true, |f| !f.passes(0.8)), "{fit:?}");
+        assert!(!fit.is_some_and(|f| f.passes(0.8)), "{fit:?}");
     }
 }
