@@ -400,6 +400,37 @@ mod tests {
         p
     }
 
+    /// `img` with a dark disc of radius `r` about `(cx, cy)`.
+    fn with_disc(mut img: GrayImage, cx: f32, cy: f32, r: f32) -> GrayImage {
+        for y in 0..img.height() {
+            for x in 0..img.width() {
+                if (x as f32 - cx).hypot(y as f32 - cy) < r {
+                    img.set(x, y, 20.0);
+                }
+            }
+        }
+        img
+    }
+
+    /// The robust match of the point (50, 50) of `a` in `b`, from no motion.
+    fn match_centre(a: &GrayImage, b: &GrayImage) -> Option<RobustFit> {
+        let (pa, pb) = (level(a), level(b));
+        let cfg = RobustConfig {
+            win: 21,
+            epsilon: 0.01,
+            noise_var: 0.0,
+        };
+        let mut s = RobustScratch::default();
+        robust_match(
+            pa.level(0),
+            pb.level(0),
+            [50.0, 50.0],
+            [50.0, 50.0],
+            &cfg,
+            &mut s,
+        )
+    }
+
     /// A textured board moved by (0.6, -0.4) px, a dark disc covering the right side of one
     /// feature's window but not its centre: the robust match finds the motion and keeps the
     /// point.
@@ -408,32 +439,15 @@ mod tests {
         let tex = BlobTexture::new(3, -20.0, -20.0, 140.0, 140.0, 40.0, 90.0);
         let (dx, dy) = (0.6f32, -0.4f32);
         let a = tex.render(100, 100, |x, y| (x, y));
-        let mut b = tex.render(100, 100, |x, y| (x - dx, y - dy));
         // The disc: centre 15 px right of the point (50, 50), radius 8 (covers the window's
         // right side, x in 57..60, and, with its margin, none of the centre 9x9).
-        for y in 0..100 {
-            for x in 0..100 {
-                if (x as f32 - 65.0).hypot(y as f32 - 50.0) < 8.0 {
-                    b.set(x, y, 20.0);
-                }
-            }
-        }
-        let (pa, pb) = (level(&a), level(&b));
-        let cfg = RobustConfig {
-            win: 21,
-            epsilon: 0.01,
-            noise_var: 0.0,
-        };
-        let mut s = RobustScratch::default();
-        let fit = robust_match(
-            pa.level(0),
-            pb.level(0),
-            [50.0, 50.0],
-            [50.0, 50.0],
-            &cfg,
-            &mut s,
-        )
-        .expect("a match");
+        let b = with_disc(
+            tex.render(100, 100, |x, y| (x - dx, y - dy)),
+            65.0,
+            50.0,
+            8.0,
+        );
+        let fit = match_centre(&a, &b).expect("a match");
         assert!(
             (fit.pos[0] - 50.0 - dx).abs() < 0.05 && (fit.pos[1] - 50.0 - dy).abs() < 0.05,
             "{fit:?}"
@@ -445,34 +459,13 @@ mod tests {
         );
     }
 
-    /// The same disc over the point's centre: the match is refused.
+    /// A disc over the point's centre: the match is refused.
     #[test]
     fn a_covered_centre_is_refused() {
         let tex = BlobTexture::new(3, -20.0, -20.0, 140.0, 140.0, 40.0, 90.0);
         let a = tex.render(100, 100, |x, y| (x, y));
-        let mut b = a.clone();
-        for y in 0..100 {
-            for x in 0..100 {
-                if (x as f32 - 52.0).hypot(y as f32 - 50.0) < 6.0 {
-                    b.set(x, y, 20.0);
-                }
-            }
-        }
-        let (pa, pb) = (level(&a), level(&b));
-        let cfg = RobustConfig {
-            win: 21,
-            epsilon: 0.01,
-            noise_var: 0.0,
-        };
-        let mut s = RobustScratch::default();
-        let fit = robust_match(
-            pa.level(0),
-            pb.level(0),
-            [50.0, 50.0],
-            [50.0, 50.0],
-            &cfg,
-            &mut s,
-        );
+        let b = with_disc(a.clone(), 52.0, 50.0, 6.0);
+        let fit = match_centre(&a, &b);
         assert!(!fit.is_some_and(|f| f.passes(0.8)), "{fit:?}");
     }
 }
