@@ -219,7 +219,11 @@ pub struct TrackerParams {
     /// the arm over part of the window while the point itself is in view), and is kept when most
     /// of the window and nearly all of its centre still match, those pixels correlate as
     /// `min_correlation` asks, and the same robust match back to the previous frame returns
-    /// home: on (see the `occlusion` module).
+    /// home; it is then followed by that match alone until a later one finds its whole window
+    /// matching: on (see the `occlusion` module). On the simulated scissors it keeps 4 more of
+    /// the 447 points seen in every frame within 1 px of their truth, with no more gross or
+    /// hidden ones; in the pipeline the toy's chain task gains most (`docs/benchmarks.md`,
+    /// session 17).
     pub occlusion_rescue: bool,
     /// Standard deviation of the frames' pixel noise, grey levels, for the correlation's noise
     /// correction: `None` (the default) estimates it from the first frame (Immerkær's operator,
