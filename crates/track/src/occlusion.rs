@@ -90,7 +90,8 @@ pub(crate) struct RobustFit {
     pub pos: [f32; 2],
     /// Share of the window's pixels that match (Tukey weight above 0).
     pub inliers: f32,
-    /// The same share over the window's centre.
+    /// The same share over the window's centre, counting the margin around a rejected pixel
+    /// (`OUTLIER_MARGIN_PX`) as not matching.
     pub centre_inliers: f32,
     /// Correlation of the matching pixels with the template, corrected for the noise.
     pub correlation: f32,
