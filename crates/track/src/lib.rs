@@ -857,14 +857,7 @@ fn rescue(
     let (a, b) = (prev.level(0), next.level(0));
     let fit = occlusion::robust_match(a, b, p, start, &rc, &mut scratch.robust)?;
     let q = fit.pos;
-    let (wd, ht) = size;
-    let m = params.border_margin;
-    if !(fit.passes(params.min_correlation)
-        && q[0] >= m
-        && q[0] <= wd - 1.0 - m
-        && q[1] >= m
-        && q[1] <= ht - 1.0 - m)
-    {
+    if !(fit.passes(params.min_correlation) && within_margin(q, size, params.border_margin)) {
         return None;
     }
     if let Some(thr) = params.fb_threshold {
@@ -874,6 +867,12 @@ fn rescue(
         }
     }
     Some((q, fit.is_clean()))
+}
+
+/// Whether `q` lies at least `margin` pixels inside the outermost pixel centres of a `size`
+/// image ([`TrackerParams::border_margin`]).
+fn within_margin(q: [f32; 2], (wd, ht): (f32, f32), margin: f32) -> bool {
+    q[0] >= margin && q[0] <= wd - 1.0 - margin && q[1] >= margin && q[1] <= ht - 1.0 - margin
 }
 
 /// [`track_feature`] from `start` (level-0 coordinates in `next`) on at most `max_levels` pyramid
@@ -908,16 +907,12 @@ fn track_feature_on(
         Lk::LowTexture => return (Status::LowTexture, p, 0.0),
         Lk::NonFinite => return (Status::Diverged, p, 0.0),
         Lk::Found { pos, residual, ncc } => {
-            let (wd, ht) = size;
-            let m = params.border_margin;
-            if !(pos[0] >= m && pos[0] <= wd - 1.0 - m && pos[1] >= m && pos[1] <= ht - 1.0 - m) {
+            if !within_margin(pos, size, params.border_margin) {
                 return (Status::OutOfView, p, 0.0);
             }
             // A window cut by the image edge compares the template with replicated border pixels:
             // a failure there means the window left the image.
-            let hw = (params.window / 2) as f32;
-            let cut =
-                pos[0] < hw || pos[1] < hw || pos[0] > wd - 1.0 - hw || pos[1] > ht - 1.0 - hw;
+            let cut = !within_margin(pos, size, (params.window / 2) as f32);
             let fail = |s: Status| if cut { Status::OutOfView } else { s };
             if !(residual <= params.max_residual && ncc >= params.min_correlation) {
                 return (fail(Status::Diverged), p, 0.0);
@@ -973,10 +968,7 @@ fn track_feature_on(
             // The window has no texture left in the new frame.
             Lk::LowTexture => return (Status::LowTexture, p, 0.0),
             _ => {
-                let hw = (params.window / 2) as f32;
-                let (wd, ht) = size;
-                let cut =
-                    pos[0] < hw || pos[1] < hw || pos[0] > wd - 1.0 - hw || pos[1] > ht - 1.0 - hw;
+                let cut = !within_margin(pos, size, (params.window / 2) as f32);
                 return (
                     if cut {
                         Status::OutOfView
@@ -1175,7 +1167,8 @@ impl Tracker {
         for (&i, &(status, pos, turn, matched)) in self.order.iter().zip(&self.sorted) {
             self.results[i as usize] = (status, pos);
             self.compromised[i as usize] = matched == Matched::Robust { covered: true };
-            if status == Status::Tracked && matched != Matched::Lk {
+            // (The robust match reports only features it kept.)
+            if matched != Matched::Lk {
                 self.rescued += 1;
             }
             if let Some(r) = &mut self.refs[i as usize] {

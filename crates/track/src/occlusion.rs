@@ -27,6 +27,7 @@
 
 use crate::lk::{bilinear_noise_factor, noise_corrected};
 use crate::pyramid::Level;
+use crate::rigid::{MAD_TO_SIGMA, MIN_RESIDUAL_SCALE, ROBUST_C};
 
 /// Least share of the window's pixels that must still match the template (Tukey weight above 0).
 /// The robust scale (a median) breaks down at half the window: above 0.5, with a margin.
@@ -48,12 +49,6 @@ const CENTRE_HALF: usize = crate::monitor::HW;
 const MAX_REACH_PX: f32 = 2.0;
 /// Iterations at most; they stop when the update is below the tracker's epsilon.
 const ITERATIONS: usize = 20;
-/// Tukey's biweight constant (95% efficiency under Gaussian noise), in units of the robust scale.
-const ROBUST_C: f32 = 4.685;
-/// Median absolute deviation to standard deviation under Gaussian noise.
-const MAD_TO_SIGMA: f32 = 1.4826;
-/// Floor of the residual scale, grey levels (a perfect match must not reject sensor noise).
-const MIN_SCALE: f32 = 1.0;
 
 /// Buffers reused from feature to feature (one per worker thread).
 #[derive(Clone, Debug, Default)]
@@ -146,13 +141,13 @@ fn sample_grid(
 }
 
 /// Tukey weights of the residuals `r` (into `wt`) with the scale from their median absolute
-/// value; the scale.
+/// value, as the rigid refinement weighs its window (its constants); the scale.
 fn tukey_weights(r: &[f32], wt: &mut Vec<f32>, abs: &mut Vec<f32>) -> f32 {
     abs.clear();
     abs.extend(r.iter().map(|x| x.abs()));
     let mid = abs.len() / 2;
     let med = *abs.select_nth_unstable_by(mid, f32::total_cmp).1;
-    let c = ROBUST_C * (MAD_TO_SIGMA * med).max(MIN_SCALE);
+    let c = ROBUST_C * (MAD_TO_SIGMA * med).max(MIN_RESIDUAL_SCALE);
     wt.clear();
     wt.extend(r.iter().map(|&x| {
         let u = x / c;
@@ -353,10 +348,9 @@ fn residuals_and_weights(s: &mut RobustScratch, win: usize) -> Option<(f64, usiz
 }
 
 /// Give no weight to the pixels within `radius` of a pixel of weight 0 (`scratch` and `rows` are
-/// reused buffers):
-/// an occluder's outline only partly fails the residual test (its pixels' residuals shrink
-/// towards the outline's ends of the blur), and a sliver of it moving a tenth of a pixel per
-/// frame, strongly textured as an outline is, would drag the match along.
+/// reused buffers). An occluder's outline only partly fails the residual test (its pixels'
+/// residuals shrink towards the outline's ends of the blur), and a sliver of it moving a tenth of
+/// a pixel per frame, strongly textured as an outline is, would drag the match along.
 fn dilate_outliers(
     wt: &mut [f32],
     scratch: &mut Vec<f32>,

@@ -35,11 +35,11 @@ pub(crate) const RIGID_MAX_CORRECTION_PX: f32 = 1.5;
 const RIGID_MAX_TURN: f32 = 0.5;
 /// Tukey's biweight constant (95% efficiency under Gaussian noise), in units of the residual's
 /// robust scale.
-const ROBUST_C: f32 = 4.685;
+pub(crate) const ROBUST_C: f32 = 4.685;
 /// Median absolute deviation to standard deviation under Gaussian noise.
-const MAD_TO_SIGMA: f32 = 1.4826;
+pub(crate) const MAD_TO_SIGMA: f32 = 1.4826;
 /// Floor of the residual scale (grey levels), so a perfect match does not reject sensor noise.
-const MIN_RESIDUAL_SCALE: f32 = 1.0;
+pub(crate) const MIN_RESIDUAL_SCALE: f32 = 1.0;
 /// Grey level at or above which a pixel is saturated.
 pub(crate) const SATURATED: f32 = 254.0;
 /// Stop when the update moves the window's corners by less than this (pixels).
