@@ -880,6 +880,14 @@ fn joint_motion(
     Some((moved, stalled))
 }
 
+/// Least distance from the pivot (pixels) of a feature that measures a joint's turn: the
+/// half-diagonal of the tracker's window. Nearer, the window holds part of the other link,
+/// which turns differently, and its motion is a mix of the two (on the toy the arm's surviving
+/// features near the hinge read 0.3-0.7 of the true turn).
+fn min_lever_px() -> f64 {
+    (TrackerParams::default().window / 2) as f64 * std::f64::consts::SQRT_2
+}
+
 const LEAVING_VIEW: &str =
     "the object is leaving the view (the pivot or most of a link is out of the image)";
 const BOTH_STALL: &str = "the joint does not move when either link is pushed (joint limit?)";
@@ -1142,9 +1150,16 @@ fn reach_revolute(
         // The pushed body moves relative to the held one about the pivot only (the learned joint),
         // so each surviving feature measures the joint's rotation; the median resists outliers.
         let new_pivot = ta.apply(pivot);
+        // A feature whose tracking window reaches the pivot straddles both links, and its
+        // window's motion mixes theirs: it does not measure the turn.
+        let lever = min_lever_px();
         let turns: Vec<f64> = sb
             .iter()
             .zip(&db)
+            .filter(|(p, _)| {
+                let c = ta.apply(**p);
+                (c[0] - new_pivot[0]).hypot(c[1] - new_pivot[1]) >= lever
+            })
             .map(|(p, q)| {
                 let c = ta.apply(*p);
                 let a0 = (c[1] - new_pivot[1]).atan2(c[0] - new_pivot[0]);
