@@ -302,7 +302,8 @@ fn a_base_and_its_arms_are_brought_to_target_turns() {
     // part, and ends 30-40° off (docs/results.md). A target turn (the child's rotation relative to
     // its parent since the first frame, the model's joint variable) is measured on the features:
     // each hinge to the middle of its observed range, the slide to the middle of its own. (Seed 4
-    // ends its block hinge 5° off after the slide's loop, 0.9° when alone: docs/results.md.)
+    // ended its block hinge 5° off after the slide's loop until the turn was no longer measured
+    // on features beside the hinge: `features_beside_the_hinge_do_not_measure_its_turn`.)
     // Seed 0 is right with the tracker's predicted attempt on two levels and on one alike
     // (sessions 14 and 15; seed 1, which this test used before, ends a hinge 8° off with one).
     let seed = 0;
@@ -321,6 +322,35 @@ fn a_base_and_its_arms_are_brought_to_target_turns() {
             o.measure,
             o.target
         );
+    }
+}
+
+#[test]
+fn features_beside_the_hinge_do_not_measure_its_turn() {
+    // The toy, seeds 4 and 22: pushing the block arm covers its outer features, and the few
+    // that survive a push lie within a window of the hinge, where the tracking window holds the
+    // block too and moves partly with it. Their turns read 0.3-0.7 of the true one, and the loop
+    // reported its hinge reached 2.8° (seed 4) and 7.2° (seed 22) from it (docs/results.md).
+    // Features that near the pivot no longer count: every joint ends within 2° of its target by
+    // the truth, and none is reported reached while off.
+    for seed in [4, 22] {
+        let (mut scene, frames, out) = learned("toy", seed);
+        let targets = articulate::eval::EvalTask::all_targets(&out.model);
+        let done = reach_all(&mut scene, &frames, &out, &targets);
+        assert_eq!(done.len(), 3);
+        for j in &done {
+            let o = &j.outcome;
+            let end = j.final_true.expect("the truth scores the end");
+            // (2° for a turn, 2 px for the slide: the tolerances.)
+            assert!(
+                (end - o.target).abs() <= 2.0,
+                "{seed}: joint {} ({}): true {end}, target {}, reached {}",
+                j.joint,
+                o.measure,
+                o.target,
+                o.reached
+            );
+        }
     }
 }
 
