@@ -51,15 +51,27 @@ pub(crate) struct Detector {
     occ: Occupancy,
 }
 
-/// Run `$body` (an `#[inline(always)]` method call on `$self`) compiled for AVX2 and FMA when the
-/// processor has them: LLVM then vectorises its plain element-wise loops with 8 lanes instead of
-/// SSE2's 4. (A closure handed to a `target_feature` function is not reliably inlined into it, so
-/// the wrapper is a method of its own.)
+/// Run `$body` (an `#[inline(always)]` method call on `$self`) compiled for AVX-512 (F and BW) or
+/// for AVX2 and FMA when the processor has them: LLVM then vectorises its plain element-wise loops
+/// with 16 or 8 lanes instead of SSE2's 4 (AVX-512: the first frame's detection 7 % faster on an
+/// AMD Zen 4, `docs/benchmarks.md` "Session 20"). The response is element-wise (no sum changes
+/// order), so the paths detect the same features. (A closure handed to a `target_feature`
+/// function is not reliably inlined into it, so the wrapper is a method of its own.)
 macro_rules! avx2_method {
     ($name:ident => $body:ident($($arg:ident: $ty:ty),*)) => {
         fn $name(&mut self, $($arg: $ty),*) {
             #[cfg(target_arch = "x86_64")]
             {
+                #[target_feature(enable = "avx512f,avx512bw,avx2,fma")]
+                unsafe fn avx512(d: &mut Detector, $($arg: $ty),*) {
+                    d.$body($($arg),*)
+                }
+                if crate::simd::avx512() {
+                    // SAFETY: AVX-512F/BW, AVX2 and FMA are present (checked at run time); the
+                    // body is safe code.
+                    unsafe { avx512(self, $($arg),*) };
+                    return;
+                }
                 #[target_feature(enable = "avx2,fma")]
                 unsafe fn avx2(d: &mut Detector, $($arg: $ty),*) {
                     d.$body($($arg),*)
