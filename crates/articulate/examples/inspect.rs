@@ -43,6 +43,12 @@ fn main() {
     if let Ok(w) = std::env::var("NCC") {
         params.track.min_correlation = w.parse().unwrap();
     }
+    // REDETECT=N: new features every N frames where features were lost (the late tracks are
+    // summarised per link below).
+    if let Ok(every) = std::env::var("REDETECT") {
+        params.track.redetect = true;
+        params.track.redetect_every = every.parse().unwrap();
+    }
     let mut scene = Scene::new(&spec, seed).expect("scene");
     let frames = scene.explore().expect("explore");
     let truth = scene.truth();
@@ -69,6 +75,35 @@ fn main() {
                 e[1] += 1;
             }
         }
+    }
+    // Late tracks (born after frame 0) that reach the last frame, by what they were born on:
+    // how many, their birth frames, and how far their link turned from their birth to the end
+    // relative to the table (what a body founded on them could show).
+    let last = out.tracks.frames as usize - 1;
+    let mut late: std::collections::BTreeMap<String, Vec<u32>> = Default::default();
+    for t in &out.tracks.tracks {
+        if t.first_frame > 0 && t.covers(t.first_frame, last as u32) {
+            let p = t.positions[0];
+            let at = match truth.body_at(t.first_frame as usize, p[0] as f64, p[1] as f64) {
+                Body::Link(l) => format!("link{l}"),
+                Body::Table => "table".into(),
+                Body::Manipulator => "arm".into(),
+            };
+            late.entry(at).or_default().push(t.first_frame);
+        }
+    }
+    for (at, births) in &late {
+        let turn = at.strip_prefix("link").and_then(|l| l.parse::<usize>().ok()).map(|l| {
+            let poses = &truth.links[l].poses;
+            let first = *births.iter().min().unwrap() as usize;
+            (poses[last].theta - poses[first].theta).to_degrees()
+        });
+        println!(
+            "late tracks to the end on {at}: {} born in frames {:?}; turn since the first {:?} deg",
+            births.len(),
+            births,
+            turn
+        );
     }
     let g = &out.joints.bodies.graph;
     if std::env::var("HCSDBG").is_ok() {
