@@ -93,11 +93,14 @@ fn main() {
         }
     }
     for (at, births) in &late {
-        let turn = at.strip_prefix("link").and_then(|l| l.parse::<usize>().ok()).map(|l| {
-            let poses = &truth.links[l].poses;
-            let first = *births.iter().min().unwrap() as usize;
-            (poses[last].theta - poses[first].theta).to_degrees()
-        });
+        let turn = at
+            .strip_prefix("link")
+            .and_then(|l| l.parse::<usize>().ok())
+            .map(|l| {
+                let poses = &truth.links[l].poses;
+                let first = *births.iter().min().unwrap() as usize;
+                (poses[last].theta - poses[first].theta).to_degrees()
+            });
         println!(
             "late tracks to the end on {at}: {} born in frames {:?}; turn since the first {:?} deg",
             births.len(),
