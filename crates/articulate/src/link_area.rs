@@ -9,7 +9,7 @@
 //! place the body's motion maps it from, while the static scene (what was there in the first
 //! frame) and the other bodies' motions do not explain it.
 //!
-//! A pixel `q` of the current frame is given to body `b` when four tests agree:
+//! A pixel `q` of the current frame is given to body `b` when five tests agree:
 //!
 //! 1. the patch around `q` matches the first frame's patch at `M_b⁻¹ q` (bilinear, the offsets
 //!    turned with the motion) best, by a clear factor over the larger of the noise level and its
@@ -20,7 +20,11 @@
 //!    motion: where the link was and the board is now would pass 1 and 2);
 //! 4. the patch does not look like the board around the object (where the other link was in the
 //!    first frame and the board is now, the board can also match the board the motion maps from,
-//!    with the place it came from changed by a link moving in).
+//!    with the place it came from changed by a link moving in);
+//! 5. nor does the pixel itself: a pixel of the board just beside the link has the link's edge in
+//!    its patch, which moves with the link, and passes 1-4; the link's area would then reach a
+//!    pixel beyond its outline all round, which pulls its axis towards its long outlines (the
+//!    scissors' finger rings).
 //!
 //! Both frames are compared after a gain and bias per colour channel fitted on a ring of the
 //! scene around the object (the exposure drifts over an interaction); the noise level is the
@@ -341,6 +345,7 @@ pub fn link_areas(
     let accept = params.explain_factor * level.max(1.0);
     let reject = params.separation * accept;
     let board = Board::of(now, &samples, r);
+    let board_pixel = Board::of(now, &samples, 0);
     let back: Vec<Rigid2> = first_to_now.iter().map(Rigid2::inverse).collect();
     // Each pixel's distance under each body's motion (one buffer for the whole search).
     let mut d: Vec<f64> = Vec::with_capacity(back.len());
@@ -391,8 +396,12 @@ pub fn link_areas(
             // Where the other link was in the first frame and the board is now, the board can
             // also match the board the motion maps from, with the place it came from changed
             // by a link moving in: a pixel that looks like the board around the object is not
-            // taken for a link.
-            if left > bound && !board.looks_like(now, q, r, accept) {
+            // taken for a link. Nor one whose own colour is the board's: beside the outline the
+            // patch holds the link's edge and follows its motion while the pixel is the board.
+            if left > bound
+                && !board.looks_like(now, q, r, accept)
+                && !board_pixel.looks_like(now, q, 0, accept)
+            {
                 out[best].push(q);
             }
         }
@@ -465,6 +474,28 @@ mod tests {
             "{} of {uncovered}",
             found.len()
         );
+    }
+
+    #[test]
+    fn the_board_beside_the_outline_is_not_the_link() {
+        // A pixel just off the bar has the bar's edge in its patch, which moves with the bar, but
+        // its own colour is the board's: the area stops at the outline instead of a pixel beyond
+        // it all round (which pulls a link's axis towards its long outlines).
+        let turn = 0.6;
+        let areas = link_areas(
+            &scene(0.0, 1.0),
+            &scene(turn, 1.0),
+            &[Rigid2::about(PIVOT, turn)],
+            PIVOT,
+            60.0,
+            &AreaParams::default(),
+        );
+        let off = areas[0]
+            .iter()
+            .filter(|q| !on_bar(turn, q[0], q[1]))
+            .count();
+        assert!(areas[0].len() > 200, "{}", areas[0].len());
+        assert!(off == 0, "{off} of {} pixels off the bar", areas[0].len());
     }
 
     #[test]
