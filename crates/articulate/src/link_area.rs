@@ -448,17 +448,22 @@ mod tests {
         })
     }
 
-    #[test]
-    fn a_turned_bar_is_found_where_it_is_and_not_where_it_was() {
-        let turn = 0.6;
-        let areas = link_areas(
+    /// The areas of the bar turned by `turn` about the pivot, the second frame lit by `gain`.
+    fn turned_bar_areas(turn: f64, gain: f64) -> Vec<Vec<[f64; 2]>> {
+        link_areas(
             &scene(0.0, 1.0),
-            &scene(turn, 1.0),
+            &scene(turn, gain),
             &[Rigid2::about(PIVOT, turn)],
             PIVOT,
             60.0,
             &AreaParams::default(),
-        );
+        )
+    }
+
+    #[test]
+    fn a_turned_bar_is_found_where_it_is_and_not_where_it_was() {
+        let turn = 0.6;
+        let areas = turned_bar_areas(turn, 1.0);
         let found = &areas[0];
         // Every pixel found is on the bar now (or at its outline); none where the bar was and the
         // board is now.
@@ -482,14 +487,7 @@ mod tests {
         // its own colour is the board's: the area stops at the outline instead of a pixel beyond
         // it all round (which pulls a link's axis towards its long outlines).
         let turn = 0.6;
-        let areas = link_areas(
-            &scene(0.0, 1.0),
-            &scene(turn, 1.0),
-            &[Rigid2::about(PIVOT, turn)],
-            PIVOT,
-            60.0,
-            &AreaParams::default(),
-        );
+        let areas = turned_bar_areas(turn, 1.0);
         let off = areas[0]
             .iter()
             .filter(|q| !on_bar(turn, q[0], q[1]))
@@ -501,14 +499,7 @@ mod tests {
     #[test]
     fn a_change_of_exposure_is_compensated() {
         let turn = 0.6;
-        let areas = link_areas(
-            &scene(0.0, 1.0),
-            &scene(turn, 0.8),
-            &[Rigid2::about(PIVOT, turn)],
-            PIVOT,
-            60.0,
-            &AreaParams::default(),
-        );
+        let areas = turned_bar_areas(turn, 0.8);
         assert!(areas[0].len() > 200, "{}", areas[0].len());
         assert!(areas[0].iter().all(|q| within_bar(turn, q[0], q[1], 1.5)));
     }

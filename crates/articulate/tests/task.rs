@@ -221,6 +221,23 @@ fn reach_all(
     .expect("the loops run")
 }
 
+/// Every joint of `done` ends within the tolerance of its target by the truth: 2° for a
+/// turn, 2 px for a slide.
+fn assert_every_joint_within_tolerance(seed: u64, done: &[JointOutcome]) {
+    for j in done {
+        let o = &j.outcome;
+        let end = j.final_true.expect("the truth scores the end");
+        assert!(
+            (end - o.target).abs() <= 2.0,
+            "{seed}: joint {} ({}): true {end}, target {}, reached {}",
+            j.joint,
+            o.measure,
+            o.target,
+            o.reached
+        );
+    }
+}
+
 /// 25° towards a right angle, from where the plan found the joint.
 fn towards_right_angle(p: &JointPlan) -> f64 {
     if p.current < 90.0 {
@@ -312,17 +329,13 @@ fn a_base_and_its_arms_are_brought_to_target_turns() {
     let done = reach_all(&mut scene, &frames, &out, &targets);
     assert_eq!(done.len(), 3);
     for j in &done {
-        let o = &j.outcome;
-        assert!(o.reached, "{seed}: joint {}: {:?}", j.joint, o.reason);
-        let end = j.final_true.expect("the truth scores the end");
         assert!(
-            (end - o.target).abs() <= 2.0,
-            "{seed}: joint {} ({}): true {end}, target {}",
-            j.joint,
-            o.measure,
-            o.target
+            j.outcome.reached,
+            "{seed}: joint {}: {:?}",
+            j.joint, j.outcome.reason
         );
     }
+    assert_every_joint_within_tolerance(seed, &done);
 }
 
 #[test]
@@ -338,19 +351,7 @@ fn features_beside_the_hinge_do_not_measure_its_turn() {
         let targets = articulate::eval::EvalTask::all_targets(&out.model);
         let done = reach_all(&mut scene, &frames, &out, &targets);
         assert_eq!(done.len(), 3);
-        for j in &done {
-            let o = &j.outcome;
-            let end = j.final_true.expect("the truth scores the end");
-            // (2° for a turn, 2 px for the slide: the tolerances.)
-            assert!(
-                (end - o.target).abs() <= 2.0,
-                "{seed}: joint {} ({}): true {end}, target {}, reached {}",
-                j.joint,
-                o.measure,
-                o.target,
-                o.reached
-            );
-        }
+        assert_every_joint_within_tolerance(seed, &done);
     }
 }
 
