@@ -1,0 +1,200 @@
+//! Developer aid: what the 90° task's link areas hold at the end, by the simulator's truth.
+//! `cargo run --release -p articulate --example area_probe -- OBJECT SEED..`
+//!
+//! For each seed: the task is run as `articulate eval --task` runs it; then the two links' areas
+//! are measured once more on the last frame (one measurement, not the loop's memory of several)
+//! and every area pixel is classified by what the truth shows there: its own link, the other
+//! link, the table (split by the side of the link it lies on, along the simulator's shadow
+//! offset), the arm. The angle is given on the whole areas, on the own-link pixels only, on the
+//! links' truly visible pixels, and by the truth. `AREA_PROBE_PNG=DIR` also draws them.
+//!
+//! The one measurement is not the loop's: the loop keeps the cells found in two measurements or
+//! more since the first frame, and where the links end near their first-frame pose one
+//! measurement finds little (scissors 88).
+
+use articulate::pipeline::{self, PipelineParams};
+use articulate::task::{self, AreaMemory, Bodies, TaskParams};
+use articulate_sim::{Body, Scene};
+use articulate_track::GrayImage;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let object = args.get(1).map_or("scissors", |s| s.as_str());
+    let seeds: Vec<u64> = args[2.min(args.len())..]
+        .iter()
+        .filter_map(|s| s.parse().ok())
+        .collect();
+    for seed in seeds {
+        probe(object, seed);
+    }
+}
+
+fn probe(object: &str, seed: u64) {
+    let spec = articulate::eval::scene_spec(object).expect("object");
+    let mut scene = Scene::new(&spec, seed).expect("scene");
+    let frames = scene.explore().expect("explore");
+    let out = pipeline::run(
+        || Ok(frames.iter().map(|f| Ok(GrayImage::from_rgb8(f)))),
+        "sim",
+        spec.width,
+        spec.height,
+        &PipelineParams::default(),
+        None,
+    )
+    .expect("pipeline");
+    let params = TaskParams::default();
+    let Ok(outcome) = task::reach(
+        &mut scene,
+        &frames[0],
+        &out.joints,
+        &out.model,
+        task::Target::Angle(90f64.to_radians()),
+        &params,
+    ) else {
+        println!("{object} {seed}: the task did not run");
+        return;
+    };
+    let Some((id, _, _)) = task::choose_joint(&out.model) else {
+        return;
+    };
+    let bodies = Bodies {
+        first: Bodies::learned(&out.joints, &out.model).first,
+        now: outcome.bodies_now.clone(),
+    };
+    let state = task::joint_state_in(&out.model, &bodies, id).expect("state");
+    let last = outcome.frames.last().expect("frames");
+    let shapes = task::link_shapes(
+        &frames[0],
+        last,
+        &state,
+        params.area.as_ref(),
+        &mut AreaMemory::default(),
+    );
+    let truth = scene.truth();
+    let k = truth.frame_count - 1;
+    // The links under the two bodies' features now: the most frequent per body.
+    let link_of = |pts: &[[f64; 2]]| {
+        let mut n = std::collections::BTreeMap::new();
+        for p in pts {
+            if let Body::Link(l) = truth.body_at(k, p[0], p[1]) {
+                *n.entry(l).or_insert(0) += 1;
+            }
+        }
+        n.into_iter().max_by_key(|&(_, c)| c).map(|(l, _)| l)
+    };
+    let (Some(la), Some(lb)) = (link_of(&state.root_points), link_of(&state.pushed_points)) else {
+        return;
+    };
+    let shadow = spec.render.object_shadow_offset_px;
+    let classify = |pts: &[[f64; 2]], own: usize, other: usize| {
+        // own, other link, table on the shadow side, table elsewhere, arm
+        let mut c = [0usize; 5];
+        let mut own_pts = Vec::new();
+        for &q in pts {
+            match truth.body_at(k, q[0], q[1]) {
+                Body::Link(l) if l == own => {
+                    c[0] += 1;
+                    own_pts.push(q);
+                }
+                Body::Link(l) if l == other => c[1] += 1,
+                Body::Link(_) => c[1] += 1,
+                Body::Table => {
+                    // On the shadow's side: the point the shadow offset came from is on the link.
+                    let from = [q[0] - shadow[0], q[1] - shadow[1]];
+                    if truth.body_at(k, from[0], from[1]) == Body::Link(own) {
+                        c[2] += 1
+                    } else {
+                        c[3] += 1
+                    }
+                }
+                Body::Manipulator => c[4] += 1,
+            }
+        }
+        (c, own_pts)
+    };
+    let (ca, own_a) = classify(&shapes.root, la, lb);
+    let (cb, own_b) = classify(&shapes.pushed, lb, la);
+    let angle = |a: &[[f64; 2]], b: &[[f64; 2]]| {
+        articulate_plan::link_angle(a, b, state.pivot)
+            .map(f64::to_degrees)
+            .unwrap_or(f64::NAN)
+    };
+    let true_now = truth
+        .joints
+        .iter()
+        .position(|j| [j.parent, j.child] == [la, lb] || [j.parent, j.child] == [lb, la])
+        .and_then(|j| task::true_angle(&truth, j, k))
+        .map(f64::to_degrees);
+    // The links' truly visible pixels now (what a perfect area test would find, uncovered or
+    // not).
+    let visible = |link: usize| {
+        let mut v = Vec::new();
+        for y in 0..truth.height {
+            for x in 0..truth.width {
+                if truth.body_at(k, x as f64, y as f64) == Body::Link(link) {
+                    v.push([x as f64, y as f64]);
+                }
+            }
+        }
+        v
+    };
+    let (va, vb) = (visible(la), visible(lb));
+    let far = |pts: &[[f64; 2]]| {
+        pts.iter()
+            .map(|q| (q[0] - state.pivot[0]).hypot(q[1] - state.pivot[1]))
+            .fold(0.0f64, f64::max)
+    };
+    let reach = far(&state.root_points).max(far(&state.pushed_points));
+    println!(
+        "  searched within {:.1} px of the pivot (features to {reach:.1}); the links reach {:.1} and {:.1}",
+        params.area.as_ref().map_or(0.0, |a| a.reach_factor) * reach,
+        far(&va),
+        far(&vb)
+    );
+    // AREA_PROBE_PNG=DIR: the last frame, dimmed, with each link's found cells (own link green,
+    // elsewhere blue) and its visible pixels no cell covers (red).
+    if let Ok(dir) = std::env::var("AREA_PROBE_PNG") {
+        let mut img = last.clone();
+        for p in img.pixels_mut() {
+            p.0 = p.0.map(|v| v / 2);
+        }
+        let half = task::AREA_CELL_PX / 2.0;
+        let covered = |cells: &[[f64; 2]], q: [f64; 2]| {
+            cells
+                .iter()
+                .any(|c| (c[0] - q[0]).abs() <= half && (c[1] - q[1]).abs() <= half)
+        };
+        for (cells, vis, own) in [(&shapes.root, &va, la), (&shapes.pushed, &vb, lb)] {
+            for q in vis.iter().filter(|q| !covered(cells, **q)) {
+                img.put_pixel(q[0] as u32, q[1] as u32, image::Rgb([255, 0, 0]));
+            }
+            for c in cells.iter() {
+                let on = truth.body_at(k, c[0], c[1]) == Body::Link(own);
+                let colour = if on { [0, 220, 0] } else { [40, 120, 255] };
+                img.put_pixel(c[0] as u32, c[1] as u32, image::Rgb(colour));
+            }
+        }
+        let path = format!("{dir}/{object}-{seed}.png");
+        img.save(&path).expect("write the picture");
+        println!("  wrote {path}");
+    }
+    println!(
+        "  visible pixels: root {} (found {:.0} %), pushed {} (found {:.0} %); angle on them {:.2}",
+        va.len(),
+        100.0 * own_a.len() as f64 / va.len().max(1) as f64,
+        vb.len(),
+        100.0 * own_b.len() as f64 / vb.len().max(1) as f64,
+        angle(&va, &vb)
+    );
+    println!(
+        "{object} {seed}: end true {:?} measured {:.2}; again: all {:.2}, own-link only {:.2}, truth {:?}; \
+         cells [own, other link, table shadow side, table other, arm]: root {:?}, pushed {:?}",
+        outcome.true_value,
+        outcome.measured,
+        angle(&shapes.root, &shapes.pushed),
+        angle(&own_a, &own_b),
+        true_now,
+        ca,
+        cb
+    );
+}
