@@ -14,6 +14,10 @@
 //! 1. the patch around `q` matches the first frame's patch at `M_b⁻¹ q` (bilinear, the offsets
 //!    turned with the motion) best, by a clear factor over the larger of the noise level and its
 //!    own distance (a texture a motion a fraction of a pixel off cannot match to the noise);
+//!    where no motion does, tests 1-3 are made again on the patches' differences up to an offset
+//!    per colour channel (a highlight fixed in the image lies on a link's part now and did not
+//!    where the motion maps it from: a blade's tip under it was lost, and the tip weighs most in
+//!    the link's axis);
 //! 2. the static explanation (the first frame at `q`) and every other body's are worse by that
 //!    factor;
 //! 3. the place `M_b⁻¹ q` it came from changed too (a plain board matches a plain board under any
@@ -90,15 +94,17 @@ impl Default for AreaParams {
 
 /// Mean squared colour difference between the patch of `now` centred on `q` and the patch of
 /// `first` around `m(q)`, its offsets turned with `m` (bilinear samples; the identity when `m` is
-/// `None`); `None` off either image.
-fn patch_distance(
+/// `None`); and the same with each channel's mean difference over the patch taken out (the
+/// distance up to a local offset, such as a highlight fixed in the image adds). `None` off
+/// either image.
+fn patch_distances(
     first: &RgbImage,
     now: &RgbImage,
     light: &Light,
     q: [f64; 2],
     m: Option<&Rigid2>,
     r: i32,
-) -> Option<f64> {
+) -> Option<[f64; 2]> {
     let inside = |p: [f64; 2]| {
         p[0] >= 0.0
             && p[1] >= 0.0
@@ -106,6 +112,7 @@ fn patch_distance(
             && p[1] <= now.height() as f64 - 1.0
     };
     let mut sum = 0.0;
+    let mut by_channel = [0.0f64; 3];
     let mut n = 0.0;
     for dy in -r..=r {
         for dx in -r..=r {
@@ -121,11 +128,14 @@ fn patch_distance(
             for k in 0..3 {
                 let d = a[k] - (light.gain[k] * b[k] + light.bias[k]);
                 sum += d * d;
+                by_channel[k] += d;
             }
-            n += 3.0;
+            n += 1.0;
         }
     }
-    Some(sum / n)
+    let offsets: f64 = by_channel.iter().map(|s| (s / n) * (s / n)).sum();
+    let plain = sum / (3.0 * n);
+    Some([plain, (plain - offsets / 3.0).max(0.0)])
 }
 
 fn bilinear(img: &RgbImage, p: [f64; 2]) -> [f64; 3] {
@@ -252,10 +262,11 @@ fn background_level(
     light: &Light,
     samples: &[[f64; 2]],
     r: i32,
+    kind: usize,
 ) -> f64 {
     let mut d: Vec<f64> = samples
         .iter()
-        .filter_map(|&q| patch_distance(first, now, light, q, None, r))
+        .filter_map(|&q| patch_distances(first, now, light, q, None, r).map(|d| d[kind]))
         .collect();
     if d.is_empty() {
         return f64::NAN;
@@ -337,18 +348,17 @@ pub fn link_areas(
     let r = params.patch_radius.max(0);
     let samples = ring(now, centre, radius);
     let light = fit_light(first, now, &samples).unwrap_or(Light::SAME);
-    let level = background_level(first, now, &light, &samples, r);
-    if !level.is_finite() {
+    let levels = [0, 1].map(|kind| background_level(first, now, &light, &samples, r, kind));
+    if !levels[0].is_finite() || !levels[1].is_finite() {
         return out;
     }
     // Noise-free synthetic frames would give 0; one grey level² keeps the bound meaningful.
-    let accept = params.explain_factor * level.max(1.0);
-    let reject = params.separation * accept;
+    let accepts = levels.map(|level| params.explain_factor * level.max(1.0));
     let board = Board::of(now, &samples, r);
     let board_pixel = Board::of(now, &samples, 0);
     let back: Vec<Rigid2> = first_to_now.iter().map(Rigid2::inverse).collect();
-    // Each pixel's distance under each body's motion (one buffer for the whole search).
-    let mut d: Vec<f64> = Vec::with_capacity(back.len());
+    // Each pixel's distances under each body's motion (one buffer for the whole search).
+    let mut d: Vec<[f64; 2]> = Vec::with_capacity(back.len());
     let y_lo = (centre[1] - radius).max(0.0) as i32;
     let y_hi = (centre[1] + radius).min(now.height() as f64 - 1.0) as i32;
     let x_lo = (centre[0] - radius).max(0.0) as i32;
@@ -359,50 +369,67 @@ pub fn link_areas(
                 continue;
             }
             let q = [x as f64, y as f64];
-            let Some(still) = patch_distance(first, now, &light, q, None, r) else {
+            let Some(still) = patch_distances(first, now, &light, q, None, r) else {
                 continue;
             };
-            if still <= reject {
+            if (0..2).all(|kind| still[kind] <= params.separation * accepts[kind]) {
                 continue;
             }
             d.clear();
             d.extend(back.iter().map(|m| {
-                patch_distance(first, now, &light, q, Some(m), r).unwrap_or(f64::INFINITY)
+                patch_distances(first, now, &light, q, Some(m), r).unwrap_or([f64::INFINITY; 2])
             }));
-            let Some((best, &db)) = d.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)) else {
-                continue;
-            };
-            // A textured surface matched with a motion a fraction of a pixel off differs by more
-            // than the noise, so the bound is relative: the best explanation must beat every other
-            // one clearly.
-            let bound = params.separation * db.max(accept);
-            if still <= bound {
-                continue;
-            }
-            let second = d
-                .iter()
-                .enumerate()
-                .filter(|&(k, _)| k != best)
-                .map(|(_, &v)| v)
-                .fold(f64::INFINITY, f64::min);
-            if second <= bound {
-                continue;
-            }
-            // A plain surface is explained by any motion: where the link was in the first frame
-            // and the board is now, the board now matches the board the motion maps from. The
-            // link's own pixel came from where the link was, so that place changed too.
-            let from = back[best].apply(q);
-            let left = patch_distance(first, now, &light, from, None, r).unwrap_or(0.0);
+            // The plain distances first; then, up to a local offset, what they leave (a link's
+            // textured part under a highlight fixed in the image: the pixel carries it now, the
+            // place the motion maps it from did not).
+            let explained = (0..2).find_map(|kind| {
+                let accept = accepts[kind];
+                let still = still[kind];
+                if still <= params.separation * accept {
+                    return None;
+                }
+                let (best, db) = d
+                    .iter()
+                    .enumerate()
+                    .map(|(k, v)| (k, v[kind]))
+                    .min_by(|a, b| a.1.total_cmp(&b.1))?;
+                // A textured surface matched with a motion a fraction of a pixel off differs by
+                // more than the noise, so the bound is relative: the best explanation must beat
+                // every other one clearly.
+                let bound = params.separation * db.max(accept);
+                if still <= bound {
+                    return None;
+                }
+                let second = d
+                    .iter()
+                    .enumerate()
+                    .filter(|&(k, _)| k != best)
+                    .map(|(_, v)| v[kind])
+                    .fold(f64::INFINITY, f64::min);
+                if second <= bound {
+                    return None;
+                }
+                // A plain surface is explained by any motion: where the link was in the first
+                // frame and the board is now, the board now matches the board the motion maps
+                // from. The link's own pixel came from where the link was, so that place changed
+                // too.
+                let from = back[best].apply(q);
+                let left =
+                    patch_distances(first, now, &light, from, None, r).map_or(0.0, |v| v[kind]);
+                (left > bound).then_some(best)
+            });
             // Where the other link was in the first frame and the board is now, the board can
             // also match the board the motion maps from, with the place it came from changed
             // by a link moving in: a pixel that looks like the board around the object is not
             // taken for a link. Nor one whose own colour is the board's: beside the outline the
             // patch holds the link's edge and follows its motion while the pixel is the board.
-            if left > bound
-                && !board.looks_like(now, q, r, accept)
-                && !board_pixel.looks_like(now, q, 0, accept)
-            {
-                out[best].push(q);
+            if let Some(best) = explained {
+                let accept = accepts[0];
+                if !board.looks_like(now, q, r, accept)
+                    && !board_pixel.looks_like(now, q, 0, accept)
+                {
+                    out[best].push(q);
+                }
             }
         }
     }
@@ -494,6 +521,58 @@ mod tests {
             .count();
         assert!(areas[0].len() > 200, "{}", areas[0].len());
         assert!(off == 0, "{off} of {} pixels off the bar", areas[0].len());
+    }
+
+    #[test]
+    fn a_part_under_a_highlight_fixed_in_the_image_is_found() {
+        // A bar with a grain along it, and a highlight that stays where it is in the image over
+        // its far end once turned (110 grey levels at its peak, 10 px wide): that end carries the
+        // highlight now and did not in the first frame, so no motion explains its pixels'
+        // colours, only their texture.
+        let turn: f64 = 0.6;
+        let tip = {
+            let (s, c) = turn.sin_cos();
+            [PIVOT[0] + 42.0 * c, PIVOT[1] + 42.0 * s]
+        };
+        let lit = |theta: f64| {
+            RgbImage::from_fn(128, 128, |x, y| {
+                let (xf, yf) = (x as f64, y as f64);
+                let (dx, dy) = (xf - PIVOT[0], yf - PIVOT[1]);
+                let (s, c) = theta.sin_cos();
+                let u = c * dx + s * dy;
+                let dust = ((x * 7 + y * 13) % 11) as f64;
+                let v = if on_bar(theta, xf, yf) {
+                    70.0 + 25.0 * (u * 1.3).sin()
+                } else {
+                    200.0 + dust
+                };
+                let h = 110.0 * (-((xf - tip[0]).powi(2) + (yf - tip[1]).powi(2)) / 200.0).exp();
+                let v = (v + h).round().clamp(0.0, 255.0) as u8;
+                Rgb([v, v, v])
+            })
+        };
+        let areas = link_areas(
+            &lit(0.0),
+            &lit(turn),
+            &[Rigid2::about(PIVOT, turn)],
+            PIVOT,
+            60.0,
+            &AreaParams::default(),
+        );
+        let near_tip = |q: &&[f64; 2]| (q[0] - tip[0]).hypot(q[1] - tip[1]) <= 5.0;
+        let bar_near_tip = (0..128)
+            .flat_map(|y| (0..128).map(move |x| [x as f64, y as f64]))
+            .filter(|q| on_bar(turn, q[0], q[1]))
+            .filter(|q| near_tip(&q))
+            .count();
+        let found = areas[0].iter().filter(near_tip).count();
+        // (Without the test up to an offset, none; with it 30 of 72: where the grain is faint
+        // the patch is plain up to the offset, and a plain patch matches a plain board too.)
+        assert!(
+            found * 3 > bar_near_tip,
+            "{found} of the bar's {bar_near_tip} pixels under the highlight"
+        );
+        assert!(areas[0].iter().all(|q| within_bar(turn, q[0], q[1], 1.5)));
     }
 
     #[test]
