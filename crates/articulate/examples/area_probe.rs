@@ -12,10 +12,9 @@
 //! more since the first frame, and where the links end near their first-frame pose one
 //! measurement finds little (scissors 88).
 
-use articulate::pipeline::{self, PipelineParams};
+use articulate::pipeline::PipelineParams;
 use articulate::task::{self, AreaMemory, Bodies, TaskParams};
 use articulate_sim::{Body, Scene};
-use articulate_track::GrayImage;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -33,15 +32,8 @@ fn probe(object: &str, seed: u64) {
     let spec = articulate::eval::scene_spec(object).expect("object");
     let mut scene = Scene::new(&spec, seed).expect("scene");
     let frames = scene.explore().expect("explore");
-    let out = pipeline::run(
-        || Ok(frames.iter().map(|f| Ok(GrayImage::from_rgb8(f)))),
-        "sim",
-        spec.width,
-        spec.height,
-        &PipelineParams::default(),
-        None,
-    )
-    .expect("pipeline");
+    let out = articulate::eval::learn_frames(&frames, "sim", &spec, &PipelineParams::default())
+        .expect("pipeline");
     let params = TaskParams::default();
     let Ok(outcome) = task::reach(
         &mut scene,

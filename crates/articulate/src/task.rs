@@ -1156,12 +1156,9 @@ fn reach_revolute(
         let turns: Vec<f64> = sb
             .iter()
             .zip(&db)
-            .filter(|(p, _)| {
-                let c = ta.apply(**p);
-                (c[0] - new_pivot[0]).hypot(c[1] - new_pivot[1]) >= lever
-            })
-            .map(|(p, q)| {
-                let c = ta.apply(*p);
+            .map(|(p, q)| (ta.apply(*p), q))
+            .filter(|(c, _)| (c[0] - new_pivot[0]).hypot(c[1] - new_pivot[1]) >= lever)
+            .map(|(c, q)| {
                 let a0 = (c[1] - new_pivot[1]).atan2(c[0] - new_pivot[0]);
                 let a1 = (q[1] - new_pivot[1]).atan2(q[0] - new_pivot[0]);
                 (a1 - a0 + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)

@@ -13,7 +13,7 @@
 //! Cost: the response is computed one row at a time (Scharr, the three products, their box sums
 //! in a ring of `block_size` rows; for the default block of 3 each sum is one pass, the vertical
 //! one fused with the eigenvalue), so everything but the response image stays in cache; the loops
-//! are plain element-wise code compiled for AVX2 when the processor has it (`avx2_method!`);
+//! are plain element-wise code compiled for AVX2 when the processor has it (`vector_method!`);
 //! the local maxima are found with whole-row maxima, and candidates are sorted as packed 64-bit
 //! keys.
 
@@ -57,7 +57,7 @@ pub(crate) struct Detector {
 /// AMD Zen 4, `docs/benchmarks.md` "Session 20"). The response is element-wise (no sum changes
 /// order), so the paths detect the same features. (A closure handed to a `target_feature`
 /// function is not reliably inlined into it, so the wrapper is a method of its own.)
-macro_rules! avx2_method {
+macro_rules! vector_method {
     ($name:ident => $body:ident($($arg:ident: $ty:ty),*)) => {
         fn $name(&mut self, $($arg: $ty),*) {
             #[cfg(target_arch = "x86_64")]
@@ -198,7 +198,7 @@ fn min_eigenvalue(a: f32, b: f32, c: f32) -> f32 {
 
 impl Detector {
     // Minimum-eigenvalue response of every pixel of `l0` (row-major, `w x h`).
-    avx2_method!(response => response_body(l0: &Level, block: usize));
+    vector_method!(response => response_body(l0: &Level, block: usize));
 
     #[inline(always)]
     fn response_body(&mut self, l0: &Level, block: usize) {
@@ -295,7 +295,7 @@ impl Detector {
 
     // Local maxima above the quality threshold, best first (ties by row, then column).
     // `best`, when given, replaces the image's best response in the quality threshold.
-    avx2_method!(candidates => candidates_body(w: usize, h: usize, cfg: &DetectConfig, best: Option<f32>));
+    vector_method!(candidates => candidates_body(w: usize, h: usize, cfg: &DetectConfig, best: Option<f32>));
 
     #[inline(always)]
     fn candidates_body(&mut self, w: usize, h: usize, cfg: &DetectConfig, best: Option<f32>) {
