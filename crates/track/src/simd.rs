@@ -1262,7 +1262,7 @@ mod avx {
         hw: usize,
         wp: usize,
         r: usize,
-    ) -> ([f32; 2], Option<(f32, usize)>) {
+    ) -> ([f32; 2], Option<(f32, usize, bool)>) {
         let (first, last) = (-(hw as f32), (wp - 1) as f32 - hw as f32);
         let oy = r as f32 - hw as f32;
         let (x0, y0) = (t[0] - sn * oy, t[1] + cs * oy);
@@ -1278,9 +1278,11 @@ mod avx {
         if e[0] != e[1] || (e[2] - e[3]).abs() > 1.0 {
             return ([x0, y0], None);
         }
-        // Window column c reads image columns c - hw + kx and the next one.
+        // Window column c reads image columns c - hw + kx and the next one. When the floor of y
+        // is the same at both ends it is the same along the whole row (y is monotonic in the
+        // lane): the row reads two image rows, not three.
         let jx = (e[0] as isize - hw as isize) as usize;
-        ([x0, y0], Some((e[2].min(e[3]), jx)))
+        ([x0, y0], Some((e[2].min(e[3]), jx, e[2] == e[3])))
     }
 
     /// `super::RotSample::sample`. Along a row of a window turned by a small angle the sample's
@@ -1308,7 +1310,7 @@ mod avx {
         let (vsn, vcs1) = (_mm256_set1_ps(sn), _mm256_set1_ps(cs - 1.0));
         for r in 0..win {
             let ([x0, y0], plain) = turned_row(t, cs, sn, hw, wp, r);
-            let Some((ky, jx)) = plain else {
+            let Some((ky, jx, one_row)) = plain else {
                 gather_row(img, stride, r, t, cs, sn, hw, wp, out);
                 continue;
             };
@@ -1316,6 +1318,29 @@ mod avx {
             let (bx, by) = (_mm256_set1_ps(x0), _mm256_set1_ps(y0));
             let kyv = _mm256_set1_ps(ky + 1.0);
             let mut cb = 0;
+            if one_row {
+                // Every lane's rows are ky and ky + 1: the general form below with `lower` false
+                // in every lane, so the same values.
+                while cb < wp {
+                    let ox = _mm256_add_ps(lane, _mm256_set1_ps(cb as f32 - hw as f32));
+                    let u = _mm256_fmadd_ps(vcs1, ox, bx);
+                    let y = _mm256_fmadd_ps(vsn, ox, by);
+                    let ax = _mm256_sub_ps(u, _mm256_floor_ps(u));
+                    let ay = _mm256_sub_ps(y, _mm256_floor_ps(y));
+                    let h = |k: usize| {
+                        let p = row0.add(k * stride + cb);
+                        let a = _mm256_loadu_ps(p);
+                        _mm256_fmadd_ps(ax, _mm256_sub_ps(_mm256_loadu_ps(p.add(1)), a), a)
+                    };
+                    let (top, bot) = (h(0), h(1));
+                    _mm256_storeu_ps(
+                        out.add(r * wp + cb),
+                        _mm256_fmadd_ps(ay, _mm256_sub_ps(bot, top), top),
+                    );
+                    cb += 8;
+                }
+                continue;
+            }
             while cb < wp {
                 let ox = _mm256_add_ps(lane, _mm256_set1_ps(cb as f32 - hw as f32));
                 let u = _mm256_fmadd_ps(vcs1, ox, bx);

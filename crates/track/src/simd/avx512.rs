@@ -5,7 +5,11 @@
 //! vectors per row; here a row is one 16-lane vector and one 16-lane vector masked to its last 8
 //! lanes, two instructions instead of three. The masks also make every tail exact: masked loads
 //! read nothing beyond a row (and cannot fault), masked stores write nothing beyond it, and lanes
-//! loaded as zero contribute nothing to any sum (their mask and gradients are zero).
+//! loaded as zero contribute nothing to any sum (their mask and gradients are zero). A mask of
+//! the first 16 or 8 lanes, the blocks of the default window's rows, is a plain 512- or 256-bit
+//! load or store (`load`, `store`): on AMD Zen 4 masked stores and loads cost more than plain
+//! ones, and the photograph sequence of `scripts/compare_opencv.py` tracked 9 % faster with
+//! plain ones (the same elements read and written, the same tracks).
 //!
 //! The element-wise kernels (interpolation, Scharr filter, central differences, turned sampling)
 //! compute each element with the same operations as the AVX2 kernels, so they give the same bits;
@@ -39,9 +43,30 @@ unsafe fn vlerp(h0: __m512, h1: __m512, ay: __m512) -> __m512 {
     _mm512_fmadd_ps(ay, _mm512_sub_ps(h1, h0), h0)
 }
 
+/// Load the masked lanes at `p` (the others zero): a plain 16- or 8-lane load when the mask is
+/// the first 16 or 8 lanes, which read the same elements (see the module's note on masks).
 #[inline(always)]
 unsafe fn load(k: __mmask16, p: *const f32) -> __m512 {
-    _mm512_maskz_loadu_ps(k, p)
+    if k == 0xFFFF {
+        _mm512_loadu_ps(p)
+    } else if k == 0xFF {
+        _mm512_zextps256_ps512(_mm256_loadu_ps(p))
+    } else {
+        _mm512_maskz_loadu_ps(k, p)
+    }
+}
+
+/// Store the masked lanes of `v` at `p`: a plain store when every lane is (a masked store of a
+/// whole vector costs more on some processors).
+#[inline(always)]
+unsafe fn store(p: *mut f32, k: __mmask16, v: __m512) {
+    if k == 0xFFFF {
+        _mm512_storeu_ps(p, v)
+    } else if k == 0xFF {
+        _mm256_storeu_ps(p, _mm512_castps512_ps256(v))
+    } else {
+        _mm512_mask_storeu_ps(p, k, v)
+    }
 }
 
 /// `floor` (round toward negative infinity, no exception).
@@ -99,7 +124,7 @@ pub(super) unsafe fn fill_template(
         let mut h0 = hlerp(col, ax, k);
         for r in 0..win + 2 {
             let h1 = hlerp(col.add((r + 1) * stride), ax, k);
-            _mm512_mask_storeu_ps(patch.add(r * pw + cb), k, vlerp(h0, h1, ay));
+            store(patch.add(r * pw + cb), k, vlerp(h0, h1, ay));
             h0 = h1;
         }
         cb += 16;
@@ -150,10 +175,10 @@ pub(super) unsafe fn fill_template(
             let mk32 = _mm512_mul_ps(mk, k32);
             let sx = _mm512_fmadd_ps(three, _mm512_add_ps(d0, d2), _mm512_mul_ps(ten, d1));
             let o = r * wp + cb;
-            _mm512_mask_storeu_ps(t.add(o), k, b1);
-            _mm512_mask_storeu_ps(gx.add(o), k, _mm512_mul_ps(mk32, sx));
-            _mm512_mask_storeu_ps(gy.add(o), k, _mm512_mul_ps(mk32, _mm512_sub_ps(s2, s0)));
-            _mm512_mask_storeu_ps(m.add(o), k, mk);
+            store(t.add(o), k, b1);
+            store(gx.add(o), k, _mm512_mul_ps(mk32, sx));
+            store(gy.add(o), k, _mm512_mul_ps(mk32, _mm512_sub_ps(s2, s0)));
+            store(m.add(o), k, mk);
             (d0, s0, d1, s1, b1) = (d1, s1, d2, s2, b2);
         }
         cb += 16;
@@ -282,20 +307,19 @@ pub(super) unsafe fn window_sums(
 }
 
 /// Horizontal lerps of a row of 24 window columns, `(columns 0..16, columns 16..24)`, from the
-/// row's 25 samples `p[0..25]`: two loads and two lane shifts (for `p[1..17]`, `p[17..25]`)
-/// instead of four loads, most of them across cache lines.
+/// row's 25 samples `p[0..25]`: a 16-lane load, two 8-lane ones and a lane shift (for
+/// `p[1..17]`) instead of four 16-lane loads, most of them across cache lines.
 #[inline(always)]
 unsafe fn hlerp24(p: *const f32, ax: __m512) -> (__m512, __m512) {
     let a = _mm512_loadu_ps(p);
-    let b = load(0x1FF, p.add(16));
+    let b = _mm512_zextps256_ps512(_mm256_loadu_ps(p.add(16)));
     let a1 = _mm512_castsi512_ps(_mm512_alignr_epi32::<1>(
         _mm512_castps_si512(b),
         _mm512_castps_si512(a),
     ));
-    let b1 = _mm512_castsi512_ps(_mm512_alignr_epi32::<1>(
-        _mm512_setzero_si512(),
-        _mm512_castps_si512(b),
-    ));
+    // (Columns 17..25 as one 8-lane load: a masked load of 9 lanes costs more than two plain
+    // ones on some processors. Lanes 8.. of both are zero; their mask is.)
+    let b1 = _mm512_zextps256_ps512(_mm256_loadu_ps(p.add(17)));
     (
         _mm512_fmadd_ps(ax, _mm512_sub_ps(a1, a), a),
         _mm512_fmadd_ps(ax, _mm512_sub_ps(b1, b), b),
@@ -364,7 +388,7 @@ pub(super) unsafe fn sample_window(
         let mut h0 = hlerp(col, ax, k);
         for r in 0..win {
             let h1 = hlerp(col.add((r + 1) * stride), ax, k);
-            _mm512_mask_storeu_ps(out.add(r * wp + cb), k, vlerp(h0, h1, ay));
+            store(out.add(r * wp + cb), k, vlerp(h0, h1, ay));
             h0 = h1;
         }
         cb += 16;
@@ -467,7 +491,7 @@ pub(super) unsafe fn rot_sample(
     let (vsn, vcs1) = (_mm512_set1_ps(sn), _mm512_set1_ps(cs - 1.0));
     for r in 0..win {
         let ([x0, y0], plain) = super::avx::turned_row(t, cs, sn, hw, wp, r);
-        let Some((ky, jx)) = plain else {
+        let Some((ky, jx, one_row)) = plain else {
             super::avx::gather_row(img, stride, r, t, cs, sn, hw, wp, out);
             continue;
         };
@@ -475,6 +499,30 @@ pub(super) unsafe fn rot_sample(
         let (bx, by) = (_mm512_set1_ps(x0), _mm512_set1_ps(y0));
         let kyv = _mm512_set1_ps(ky + 1.0);
         let mut cb = 0;
+        if one_row {
+            // Rows ky and ky + 1 in every lane: the general form below with `lower` false.
+            while cb < wp {
+                let k = lanes(wp - cb);
+                let ox = _mm512_add_ps(lane, _mm512_set1_ps(cb as f32 - hw as f32));
+                let u = _mm512_fmadd_ps(vcs1, ox, bx);
+                let y = _mm512_fmadd_ps(vsn, ox, by);
+                let ax = _mm512_sub_ps(u, floor(u));
+                let ay = _mm512_sub_ps(y, floor(y));
+                let h = |i: usize| {
+                    let p = row0.add(i * stride + cb);
+                    let a = load(k, p);
+                    _mm512_fmadd_ps(ax, _mm512_sub_ps(load(k, p.add(1)), a), a)
+                };
+                let (top, bot) = (h(0), h(1));
+                store(
+                    out.add(r * wp + cb),
+                    k,
+                    _mm512_fmadd_ps(ay, _mm512_sub_ps(bot, top), top),
+                );
+                cb += 16;
+            }
+            continue;
+        }
         while cb < wp {
             let k = lanes(wp - cb);
             let ox = _mm512_add_ps(lane, _mm512_set1_ps(cb as f32 - hw as f32));
@@ -492,7 +540,7 @@ pub(super) unsafe fn rot_sample(
             let (h0, h1, h2) = (h(0), h(1), h(2));
             let top = _mm512_mask_blend_ps(lower, h0, h1);
             let bot = _mm512_mask_blend_ps(lower, h1, h2);
-            _mm512_mask_storeu_ps(
+            store(
                 out.add(r * wp + cb),
                 k,
                 _mm512_fmadd_ps(ay, _mm512_sub_ps(bot, top), top),
@@ -531,7 +579,7 @@ pub(super) unsafe fn rigid_residual(
             load(k, t.add(i)),
         );
         let res = _mm512_mul_ps(mk, res);
-        _mm512_mask_storeu_ps(r.add(i), k, res);
+        store(r.add(i), k, res);
         if !key.is_null() {
             let bits = _mm512_srli_epi32::<16>(_mm512_castps_si512(_mm512_abs_ps(res)));
             let keys = _mm512_sub_epi32(bits, bias);
@@ -647,10 +695,10 @@ pub(super) unsafe fn central_gradients(
             let dx = _mm512_sub_ps(load(k, mid.add(c + 1)), load(k, mid.add(c).sub(1)));
             let dy = _mm512_sub_ps(load(k, mid.add(c + pw)), load(k, mid.add(c).sub(pw)));
             let (x, y) = (_mm512_mul_ps(mk, dx), _mm512_mul_ps(mk, dy));
-            _mm512_mask_storeu_ps(gx.add(i), k, x);
-            _mm512_mask_storeu_ps(gy.add(i), k, y);
+            store(gx.add(i), k, x);
+            store(gy.add(i), k, y);
             let ox = _mm512_add_ps(lane, _mm512_set1_ps(c as f32 - hw));
-            _mm512_mask_storeu_ps(gt.add(i), k, _mm512_fmsub_ps(ox, y, _mm512_mul_ps(oy, x)));
+            store(gt.add(i), k, _mm512_fmsub_ps(ox, y, _mm512_mul_ps(oy, x)));
             c += 16;
         }
     }
