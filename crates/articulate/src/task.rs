@@ -375,6 +375,16 @@ pub struct AreaMemory {
     pushed: std::collections::BTreeMap<(i32, i32), u32>,
     /// Measurements so far.
     rounds: u32,
+    /// The last measurement: the second reference of the next one.
+    previous: Option<Measured>,
+}
+
+/// A measurement's frame and the two bodies' features in it.
+#[derive(Clone, Debug)]
+struct Measured {
+    frame: RgbImage,
+    root: Vec<[f64; 2]>,
+    pushed: Vec<[f64; 2]>,
 }
 
 /// Side of the cells the link areas are remembered in, pixels. Two measurements of one material
@@ -385,9 +395,13 @@ impl AreaMemory {
     /// Exchange the two links' roles (see [`JointState::swap_roles`]).
     fn swap(&mut self) {
         std::mem::swap(&mut self.root, &mut self.pushed);
+        if let Some(m) = &mut self.previous {
+            std::mem::swap(&mut m.root, &mut m.pushed);
+        }
     }
 
-    /// Add the pixels `area` of `now`, mapped to the first frame by `now_from_first`'s inverse.
+    /// Add the pixels `area` of `now` (one measurement's), mapped to the first frame by
+    /// `now_from_first`'s inverse.
     fn add(
         cells: &mut std::collections::BTreeMap<(i32, i32), u32>,
         area: &[[f64; 2]],
@@ -451,10 +465,17 @@ impl LinkShapes {
 }
 
 /// Each link's visible area in `now` (see [`crate::link_area`]), found from the bodies' motions
-/// since `first`, the first frame of the interaction, and added to what `memory` holds from
-/// earlier measurements; a link whose area is too small to stand for it keeps its features.
-/// `state` has the bodies' features in both frames (`*_points_first`, `*_points`, in the same
-/// order), from which the motions are fitted.
+/// since `first`, the first frame of the interaction, and since the last measurement's frame
+/// (which `memory` keeps), and added to what `memory` holds from earlier measurements; a link
+/// whose area is too small to stand for it keeps its features. `state` has the bodies' features
+/// in both frames (`*_points_first`, `*_points`, in the same order), from which the motions are
+/// fitted.
+///
+/// Why the second reference: a part of a link that the other link covered in the first frame (a
+/// blade's edge beside the pivot, under the other blade) has no first appearance to be matched
+/// with, and its link's axis, without it, turns away from it. Once the links have opened it is
+/// seen, and the next measurement finds it from that frame. (Every earlier measurement's frame as
+/// a reference was tried: fewer trials within 2°, `docs/results.md`.)
 pub fn link_shapes(
     first: &RgbImage,
     now: &RgbImage,
@@ -493,6 +514,31 @@ pub fn link_shapes(
     );
     let mut pushed_area = areas.pop().unwrap_or_default();
     let mut root_area = areas.pop().unwrap_or_default();
+    // The same against the last measurement's frame: what the other link hid in the first frame
+    // (a blade's edge beside the pivot, under the other blade) was seen there, and has moved
+    // since.
+    if let Some(then) = &memory.previous {
+        if let (Some(ra), Some(rb)) = (
+            robust_rigid_fit(&then.root, &state.root_points),
+            robust_rigid_fit(&then.pushed, &state.pushed_points),
+        ) {
+            let mut again = link_areas(
+                &then.frame,
+                now,
+                &[ra, rb],
+                p,
+                params.reach_factor * reach,
+                params,
+            );
+            pushed_area.extend(again.pop().unwrap_or_default());
+            root_area.extend(again.pop().unwrap_or_default());
+        }
+    }
+    memory.previous = Some(Measured {
+        frame: now.clone(),
+        root: state.root_points.clone(),
+        pushed: state.pushed_points.clone(),
+    });
     // Not where another link of the object is nearer: in a chain the links beyond the pushed one
     // move with it, and their pixels match its motion too.
     let others: Vec<[f64; 2]> = state
@@ -2062,6 +2108,110 @@ pub fn robust_rigid_fit(src: &[[f64; 2]], dst: &[[f64; 2]]) -> Option<articulate
 #[cfg(test)]
 mod tests {
     use super::*;
+    use image::Rgb;
+
+    const PIVOT: [f64; 2] = [70.0, 70.0];
+
+    /// Coordinates along and across a bar from `PIVOT` at angle `theta`.
+    fn bar_coords(theta: f64, x: f64, y: f64) -> (f64, f64) {
+        let (dx, dy) = (x - PIVOT[0], y - PIVOT[1]);
+        let (s, c) = theta.sin_cos();
+        (c * dx + s * dy, -s * dx + c * dy)
+    }
+
+    fn on_bar(theta: f64, x: f64, y: f64) -> bool {
+        let (u, v) = bar_coords(theta, x, y);
+        (0.0..60.0).contains(&u) && v.abs() < 6.0
+    }
+
+    /// Two textured bars (60 x 12 px) hinged at `PIVOT` on a dusty board: the held one (grey) at
+    /// angle 0 on top, the pushed one (red) at `theta`.
+    fn hinge(theta: f64) -> RgbImage {
+        RgbImage::from_fn(150, 150, |x, y| {
+            let (xf, yf) = (x as f64, y as f64);
+            if on_bar(0.0, xf, yf) {
+                let (u, w) = bar_coords(0.0, xf, yf);
+                let v = (80.0 + 25.0 * (1.2 * u + 0.7 * w).sin()) as u8;
+                Rgb([v, v, v])
+            } else if on_bar(theta, xf, yf) {
+                let (u, w) = bar_coords(theta, xf, yf);
+                let r = (150.0 + 30.0 * (0.9 * u).sin() * (1.5 * w).cos()) as u8;
+                Rgb([r, 40, 40])
+            } else {
+                let v = 200 + ((x * 7 + y * 13) % 11) as u8;
+                Rgb([v, v, v])
+            }
+        })
+    }
+
+    fn bar_points(theta: f64) -> Vec<[f64; 2]> {
+        let (s, c) = theta.sin_cos();
+        [10.0, 20.0, 30.0, 40.0, 50.0]
+            .iter()
+            .flat_map(|&u| {
+                [-2.0, 2.0].map(|v| [PIVOT[0] + c * u - s * v, PIVOT[1] + s * u + c * v])
+            })
+            .collect()
+    }
+
+    /// A part of a link the other covered in the first frame is found once it has been seen
+    /// (from the last measurement's frame), and stays unfound from the first frame alone.
+    #[test]
+    fn a_part_hidden_in_the_first_frame_is_found_from_a_later_one() {
+        let angles = [0.15, 0.6, 1.0, 1.4];
+        let first = hinge(angles[0]);
+        let state = |theta: f64| JointState {
+            root_points: bar_points(0.0),
+            pushed_points: bar_points(theta),
+            pivot: PIVOT,
+            root_points_first: bar_points(0.0),
+            pushed_points_first: bar_points(angles[0]),
+            bodies: [0, 1],
+            others: [Vec::new(), Vec::new()],
+        };
+        let params = AreaParams::default();
+        // The pushed bar's part under the held one in the first frame, away from the pivot.
+        let hidden = |q: &[f64; 2]| {
+            let (u, _) = bar_coords(angles[3], q[0], q[1]);
+            let back = angles[0] - angles[3];
+            let (s, c) = back.sin_cos();
+            let (dx, dy) = (q[0] - PIVOT[0], q[1] - PIVOT[1]);
+            let p0 = [PIVOT[0] + c * dx - s * dy, PIVOT[1] + s * dx + c * dy];
+            // (Two pixels inside the held bar's outline: the cells along it also hold pixels
+            // that were in view.)
+            let (u0, v0) = bar_coords(0.0, p0[0], p0[1]);
+            u > 16.0 && (2.0..58.0).contains(&u0) && v0.abs() < 4.0
+        };
+        let measure = |forget: bool| {
+            let mut memory = AreaMemory::default();
+            let mut shapes = None;
+            for &theta in &angles[1..] {
+                if forget {
+                    memory.previous = None;
+                }
+                shapes = Some(link_shapes(
+                    &first,
+                    &hinge(theta),
+                    &state(theta),
+                    Some(&params),
+                    &mut memory,
+                ));
+            }
+            shapes.map_or(0, |s| s.pushed.iter().filter(|q| hidden(q)).count())
+        };
+        let truly = (0..150)
+            .flat_map(|y| (0..150).map(move |x| [x as f64, y as f64]))
+            .filter(|q| on_bar(angles[3], q[0], q[1]) && hidden(q))
+            .count() as f64
+            / (AREA_CELL_PX * AREA_CELL_PX);
+        let (with, without) = (measure(false), measure(true));
+        assert!(truly > 20.0, "{truly} cells hidden");
+        assert!(with as f64 > 0.5 * truly, "{with} of {truly} cells found");
+        assert!(
+            (without as f64) < 0.1 * truly,
+            "{without} found from the first frame alone"
+        );
+    }
 
     /// A loop within tolerance after an unmeasured push has not reached its target: the
     /// configuration is only the command's prediction (the tests in `tests/task.rs` run it).
