@@ -10,7 +10,9 @@
 //!
 //! The one measurement is not the loop's: the loop keeps the cells found in two measurements or
 //! more since the first frame, and where the links end near their first-frame pose one
-//! measurement finds little (scissors 88).
+//! measurement finds little (scissors 88). The loop's own last areas
+//! ([`task::TaskOutcome::link_shapes`]) are classified too, each by the link under most of its
+//! cells (`-loop.png`).
 
 use articulate::pipeline::PipelineParams;
 use articulate::task::{self, AreaMemory, Bodies, TaskParams};
@@ -178,6 +180,34 @@ fn probe(object: &str, seed: u64) {
         100.0 * own_b.len() as f64 / vb.len().max(1) as f64,
         angle(&va, &vb)
     );
+    // The loop's own last areas (its memory of several measurements), each link by the truth
+    // under most of its cells.
+    let [loop_a, loop_b] = &outcome.link_shapes;
+    if let (Some(a), Some(b)) = (link_of(loop_a), link_of(loop_b)) {
+        let (la_c, own_la) = classify(loop_a, a, b);
+        let (lb_c, own_lb) = classify(loop_b, b, a);
+        println!(
+            "  the loop's areas: all {:.2}, own-link only {:.2}; cells: link {a} {la_c:?}, link {b} {lb_c:?}",
+            angle(loop_a, loop_b),
+            angle(&own_la, &own_lb),
+        );
+        if let Ok(dir) = std::env::var("AREA_PROBE_PNG") {
+            let mut img = last.clone();
+            for p in img.pixels_mut() {
+                p.0 = p.0.map(|v| v / 2);
+            }
+            for (cells, own) in [(loop_a, a), (loop_b, b)] {
+                for c in cells.iter() {
+                    let on = truth.body_at(k, c[0], c[1]) == Body::Link(own);
+                    let colour = if on { [0, 220, 0] } else { [40, 120, 255] };
+                    img.put_pixel(c[0] as u32, c[1] as u32, image::Rgb(colour));
+                }
+            }
+            let path = format!("{dir}/{object}-{seed}-loop.png");
+            img.save(&path).expect("write the picture");
+            println!("  wrote {path}");
+        }
+    }
     println!(
         "{object} {seed}: end true {:?} measured {:.2}; again: all {:.2}, own-link only {:.2}, truth {:?}; \
          cells [own, other link, table shadow side, table other, arm]: root {:?}, pushed {:?}",

@@ -174,6 +174,11 @@ pub struct TaskOutcome {
     /// [`Bodies::first`]; empty for a task that could not start.
     #[serde(skip)]
     pub bodies_now: BodyPoints,
+    /// The two links' shapes the last angle was measured on (root side, pushed; in the last
+    /// frame): the area cells' centres, or a link's features where its area was too small. Empty
+    /// for a slide or a turn.
+    #[serde(skip)]
+    pub link_shapes: [Vec<[f64; 2]>; 2],
 }
 
 /// Features per body, by the model's body id.
@@ -248,6 +253,7 @@ impl TaskOutcome {
             reason: Some(reason),
             frames: Vec::new(),
             bodies_now: BodyPoints::new(),
+            link_shapes: [Vec::new(), Vec::new()],
         }
     }
 
@@ -1319,6 +1325,11 @@ fn reach_revolute(
         reason: if reached { None } else { reason },
         frames: frames_all,
         bodies_now: state.bodies_now(),
+        link_shapes: if turn {
+            [Vec::new(), Vec::new()]
+        } else {
+            [shapes.root, shapes.pushed]
+        },
     })
 }
 
@@ -2014,6 +2025,7 @@ pub fn reach_slide_from(
         reason: if reached { None } else { reason },
         frames: frames_all,
         bodies_now: state.bodies_now(),
+        link_shapes: [Vec::new(), Vec::new()],
     })
 }
 
