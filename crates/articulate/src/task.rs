@@ -374,7 +374,8 @@ impl JointState {
 }
 
 /// The links' areas found so far, in the first frame's coordinates: for each cell of
-/// [`AREA_CELL_PX`] pixels, in how many measurements it was found on the link.
+/// [`AREA_CELL_PX`] pixels, in how many comparisons it was found on the link (a measurement
+/// compares the current frame with the first and with the last measurement's).
 #[derive(Clone, Debug, Default)]
 pub struct AreaMemory {
     root: std::collections::BTreeMap<(i32, i32), u32>,
@@ -427,9 +428,10 @@ impl AreaMemory {
         }
     }
 
-    /// The cells' centres in `now`, of the cells found in at least two measurements once there
-    /// were two (a plain surface over a plain board can match a wrong place once, by chance of
-    /// where the link was; the link's own area is found again after the next push).
+    /// The cells' centres in `now`, of the cells found in at least two comparisons once there
+    /// were two measurements (a plain surface over a plain board can match a wrong place once, by
+    /// chance of where the link was in the reference frame; the link's own area is found again
+    /// after the next push, or against the other reference frame of the same measurement).
     ///
     /// (Keeping only the connected pieces that hold one of the body's features was tried: a
     /// blade's area is often apart from its features, and the scissors lost 5 trials of 30.)
@@ -472,8 +474,8 @@ impl LinkShapes {
 
 /// Each link's visible area in `now` (see [`crate::link_area`]), found from the bodies' motions
 /// since `first`, the first frame of the interaction, and since the last measurement's frame
-/// (which `memory` keeps), and added to what `memory` holds from earlier measurements; a link
-/// whose area is too small to stand for it keeps its features. `state` has the bodies' features
+/// (which `memory` keeps), each comparison added to what `memory` holds from earlier ones; a
+/// link whose area is too small to stand for it keeps its features. `state` has the bodies' features
 /// in both frames (`*_points_first`, `*_points`, in the same order), from which the motions are
 /// fitted.
 ///
@@ -518,8 +520,9 @@ pub fn link_shapes(
         params.reach_factor * reach,
         params,
     );
-    let mut pushed_area = areas.pop().unwrap_or_default();
-    let mut root_area = areas.pop().unwrap_or_default();
+    let pushed_area = areas.pop().unwrap_or_default();
+    let root_area = areas.pop().unwrap_or_default();
+    let mut found = vec![(root_area, pushed_area)];
     // The same against the last measurement's frame: what the other link hid in the first frame
     // (a blade's edge beside the pivot, under the other blade) was seen there, and has moved
     // since.
@@ -536,8 +539,9 @@ pub fn link_shapes(
                 params.reach_factor * reach,
                 params,
             );
-            pushed_area.extend(again.pop().unwrap_or_default());
-            root_area.extend(again.pop().unwrap_or_default());
+            let pushed_again = again.pop().unwrap_or_default();
+            let root_again = again.pop().unwrap_or_default();
+            found.push((root_again, pushed_again));
         }
     }
     memory.previous = Some(Measured {
@@ -560,12 +564,16 @@ pub fn link_shapes(
                 .map(|p| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
                 .fold(f64::INFINITY, f64::min)
         };
-        root_area.retain(|q| nearest(&state.root_points, *q) <= nearest(&others, *q));
-        pushed_area.retain(|q| nearest(&state.pushed_points, *q) <= nearest(&others, *q));
+        for (root_area, pushed_area) in &mut found {
+            root_area.retain(|q| nearest(&state.root_points, *q) <= nearest(&others, *q));
+            pushed_area.retain(|q| nearest(&state.pushed_points, *q) <= nearest(&others, *q));
+        }
     }
     memory.rounds += 1;
-    AreaMemory::add(&mut memory.root, &root_area, &ma);
-    AreaMemory::add(&mut memory.pushed, &pushed_area, &mb);
+    for (root_area, pushed_area) in &found {
+        AreaMemory::add(&mut memory.root, root_area, &ma);
+        AreaMemory::add(&mut memory.pushed, pushed_area, &mb);
+    }
     // Cells stand for AREA_CELL_PX² pixels each.
     let least_cells = params.min_pixels as f64 / (AREA_CELL_PX * AREA_CELL_PX);
     let pick = |area: Vec<[f64; 2]>, feats: Vec<[f64; 2]>| {
