@@ -490,4 +490,35 @@ mod tests {
             assert!(worst < 1e-3, "block {block}: relative error {worst}");
         }
     }
+
+    /// The texture test of a corner (`window_min_eig`) gives the template's smaller eigenvalue to
+    /// the last bit, on whole pixels inside the image (its sums only) and at the edge (the whole
+    /// template), for the tracker's window sizes.
+    #[test]
+    fn the_texture_test_is_the_templates_eigenvalue() {
+        let img = GrayImage::from_fn(97, 83, |x, y| {
+            let (x, y) = (x as f32, y as f32);
+            120.0 + 50.0 * (0.41 * x).sin() * (0.29 * y + 0.3).cos() + 25.0 * (0.07 * x * y).sin()
+        });
+        for win in [9usize, 15, 21, 31] {
+            let mut pyr = Pyramid::default();
+            pyr.build(&img, 1, win / 2 + 4);
+            let l0 = pyr.level(0);
+            let (mut fast, mut full) = (Window::new(win), Window::new(win));
+            let mut inside = 0;
+            for y in (0..l0.h).step_by(3) {
+                for x in (0..l0.w).step_by(2) {
+                    let p = [x as f32, y as f32];
+                    let got = window_min_eig(l0, p[0], p[1], &mut fast);
+                    let want = match crate::lk::build_template(l0, p, &mut full) {
+                        Some(t) if t.invertible => t.min_eig,
+                        _ => 0.0,
+                    };
+                    assert_eq!(got.to_bits(), want.to_bits(), "window {win} at {p:?}");
+                    inside += usize::from(got > 0.0);
+                }
+            }
+            assert!(inside > 100, "window {win}: {inside} textured windows");
+        }
+    }
 }

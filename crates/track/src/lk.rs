@@ -213,17 +213,12 @@ impl Template {
         let mu = u[0] / n;
         let var = (u[1] / n - mu * mu).max(0.0);
         let (h11, h12, h22) = (u[6], u[7], u[8]);
-        let lmin = (h11 + h22 - ((h11 - h22) * (h11 - h22) + 4.0 * h12 * h12).sqrt()) * 0.5;
-        let det = h11 * h22 - h12 * h12;
-        // OpenCV refuses D < FLT_EPSILON in its units (H / 1024).
-        let invertible =
-            det.is_finite() && det / (OPENCV_EIG_SCALE * OPENCV_EIG_SCALE) >= f32::EPSILON as f64;
+        let (det, invertible, min_eig) = eigen_test(h11, h12, h22, area);
         let (i11, i12, i22) = if invertible {
             (h22 / det, -h12 / det, h11 / det)
         } else {
             (0.0, 0.0, 0.0)
         };
-        let min_eig = lmin / (OPENCV_EIG_SCALE * area);
         Some(Template {
             n: n as f32,
             mean: (c + mu) as f32,
@@ -237,14 +232,30 @@ impl Template {
             i12: i12 as f32,
             i22: i22 as f32,
             noise_factor: 1.0,
-            min_eig: if min_eig.is_finite() {
-                min_eig as f32
-            } else {
-                0.0
-            },
+            min_eig,
             invertible,
         })
     }
+}
+
+/// The gradient matrix `[h11 h12; h12 h22]` of a window of `area` pixels: its determinant, whether
+/// it is invertible as OpenCV decides (D >= FLT_EPSILON in its units, H / 1024), and its smaller
+/// eigenvalue normalised as OpenCV's `minEigThreshold` (0 when not finite).
+fn eigen_test(h11: f64, h12: f64, h22: f64, area: f64) -> (f64, bool, f32) {
+    let lmin = (h11 + h22 - ((h11 - h22) * (h11 - h22) + 4.0 * h12 * h12).sqrt()) * 0.5;
+    let det = h11 * h22 - h12 * h12;
+    let invertible =
+        det.is_finite() && det / (OPENCV_EIG_SCALE * OPENCV_EIG_SCALE) >= f32::EPSILON as f64;
+    let min_eig = lmin / (OPENCV_EIG_SCALE * area);
+    (
+        det,
+        invertible,
+        if min_eig.is_finite() {
+            min_eig as f32
+        } else {
+            0.0
+        },
+    )
 }
 
 /// Start index of the window around `q` in the padded buffers, and the sub-pixel offsets; `None`
@@ -863,6 +874,41 @@ pub(crate) fn track_point(
 /// Normalised minimum eigenvalue of the window of `level` centred on pixel `(x, y)` (what the
 /// tracker will test), or 0 when it cannot be computed.
 pub(crate) fn window_min_eig(level: &Level, x: f32, y: f32, w: &mut Window) -> f32 {
+    // A window on a pixel inside the image needs only its gradient sums (the detector's case):
+    // the same values as the template's (`simd::gradient_moments`), a third of the work.
+    let (hw, wp, win) = (w.hw, w.wp, w.win);
+    if let Some((base, 0.0, 0.0)) =
+        origin(level, [x, y], hw, wp, win, 1, simd::patch_width(wp) - wp)
+    {
+        let (x0, y0) = (x - hw as f32, y - hw as f32);
+        let (xmax, ymax) = ((level.w - 1) as f32, (level.h - 1) as f32);
+        let cut =
+            x0 < 0.0 || y0 < 0.0 || x0 + (win - 1) as f32 > xmax || y0 + (win - 1) as f32 > ymax;
+        if !cut {
+            if w.masks_cut {
+                for (c, cm) in w.colmask.iter_mut().enumerate() {
+                    *cm = if c < win { 1.0 } else { 0.0 };
+                }
+                w.rowmask.fill(1.0);
+                w.masks_cut = false;
+            }
+            let s = level.stride;
+            if let Some([h11, h12, h22]) = simd::gradient_moments(
+                &level.img,
+                base - s - 1,
+                s,
+                win,
+                wp,
+                &w.colmask,
+                &mut w.gx,
+                &mut w.gy,
+            ) {
+                let area = (win * win) as f64;
+                let (_, invertible, min_eig) = eigen_test(h11 as f64, h12 as f64, h22 as f64, area);
+                return if invertible { min_eig } else { 0.0 };
+            }
+        }
+    }
     match build_template(level, [x, y], w) {
         Some(t) if t.invertible => t.min_eig,
         _ => 0.0,

@@ -94,6 +94,60 @@ pub(crate) enum UncutMasks {
     WriteMask,
 }
 
+/// The last three of [`fill_template`]'s sums, `[sum gx^2, sum gx gy, sum gy^2]`, of a window at a
+/// whole pixel (`frac = [0, 0]`) inside the image (`rowmask` all ones, `colmask` the window's
+/// columns), without the patch, `t` and `m`: the detector's texture test of a corner, which needs
+/// no more. The same values to the last bit as [`fill_template`] gives there, on the same kernel
+/// set (its patch holds the image's values, the interpolation's weights being 0 and 1; the sums
+/// add in the same order); `None` where no vector kernel runs (the caller builds the template).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn gradient_moments(
+    img: &[f32],
+    start: usize,
+    stride: usize,
+    win: usize,
+    wp: usize,
+    colmask: &[f32],
+    gx: &mut [f32],
+    gy: &mut [f32],
+) -> Option<[f32; 3]> {
+    let pw = patch_width(wp);
+    let n = win * wp;
+    if wp % LANES != 0
+        || start + (win + 2) * stride + pw + 1 > img.len()
+        || colmask.len() < wp
+        || gx.len() < n
+        || gy.len() < n
+    {
+        return None;
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        if avx2() {
+            let kernel = if avx512() {
+                avx512::gradient_moments
+            } else {
+                avx::gradient_moments
+            };
+            // SAFETY: AVX2 and FMA are present (checked at run time). The kernel reads
+            // `img[start + r * stride + c]` for r < win + 2, c < wp + 2 <= pw, `colmask[..wp]`,
+            // and writes `gx`, `gy` `[..win wp]`: within the lengths checked above.
+            return Some(unsafe {
+                kernel(
+                    img.as_ptr().add(start),
+                    stride,
+                    win,
+                    wp,
+                    colmask.as_ptr(),
+                    gx.as_mut_ptr(),
+                    gy.as_mut_ptr(),
+                )
+            });
+        }
+    }
+    None
+}
+
 /// Interpolate the template patch and compute the template window: `patch` gets `(win + 2)` rows
 /// of `patch_width(wp)` bilinear samples (fractional offsets `frac`) starting at `img[start]`;
 /// then for window pixel `(r, c)` (patch pixel `(r + 1, c + 1)`), `t`, the Scharr gradients `gx`,
@@ -1085,6 +1139,68 @@ mod avx {
             *o = hsum(v);
         }
         out
+    }
+
+    /// `super::gradient_moments`: the Scharr filter of [`fill_template`] on the image itself, and
+    /// the three sums in `template_sums`' order.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn gradient_moments(
+        img: *const f32,
+        stride: usize,
+        win: usize,
+        wp: usize,
+        colmask: *const f32,
+        gx: *mut f32,
+        gy: *mut f32,
+    ) -> [f32; 3] {
+        let (three, ten, k) = (
+            _mm256_set1_ps(3.0),
+            _mm256_set1_ps(10.0),
+            _mm256_set1_ps(1.0 / 32.0),
+        );
+        let ds = |r: usize, cb: usize| {
+            let p = img.add(r * stride + cb);
+            let (a, b, c) = (
+                _mm256_loadu_ps(p),
+                _mm256_loadu_ps(p.add(1)),
+                _mm256_loadu_ps(p.add(2)),
+            );
+            (
+                _mm256_sub_ps(c, a),
+                _mm256_fmadd_ps(three, _mm256_add_ps(a, c), _mm256_mul_ps(ten, b)),
+            )
+        };
+        let mut cb = 0;
+        while cb < wp {
+            let (mut d0, mut s0) = ds(0, cb);
+            let (mut d1, mut s1) = ds(1, cb);
+            // (As `fill_template`: the mask is 1 inside the window, `colmask` beyond it.)
+            let scale = if cb + 8 <= win {
+                k
+            } else {
+                _mm256_mul_ps(_mm256_loadu_ps(colmask.add(cb)), k)
+            };
+            for r in 0..win {
+                let (d2, s2) = ds(r + 2, cb);
+                let sx = _mm256_fmadd_ps(three, _mm256_add_ps(d0, d2), _mm256_mul_ps(ten, d1));
+                let o = r * wp + cb;
+                _mm256_storeu_ps(gx.add(o), _mm256_mul_ps(scale, sx));
+                _mm256_storeu_ps(gy.add(o), _mm256_mul_ps(scale, _mm256_sub_ps(s2, s0)));
+                (d0, s0, d1, s1) = (d1, s1, d2, s2);
+            }
+            cb += 8;
+        }
+        let mut s = [_mm256_setzero_ps(); 3];
+        let mut i = 0;
+        while i < win * wp {
+            let x = _mm256_loadu_ps(gx.add(i));
+            let y = _mm256_loadu_ps(gy.add(i));
+            s[0] = _mm256_fmadd_ps(x, x, s[0]);
+            s[1] = _mm256_fmadd_ps(x, y, s[1]);
+            s[2] = _mm256_fmadd_ps(y, y, s[2]);
+            i += 8;
+        }
+        [hsum(s[0]), hsum(s[1]), hsum(s[2])]
     }
 
     /// `super::window_sums` in AVX2 + FMA: each 8-column block is walked down the window, two rows

@@ -186,6 +186,74 @@ pub(super) unsafe fn fill_template(
     (c0s, template_sums(t, gx, gy, m, win * wp, c0s))
 }
 
+/// `super::gradient_moments`: the Scharr filter of `fill_template` on the image itself (its
+/// patch's values at a whole pixel), and the three sums in `template_sums`' order.
+#[target_feature(enable = "avx512f,avx512bw,avx2,fma")]
+pub(super) unsafe fn gradient_moments(
+    img: *const f32,
+    stride: usize,
+    win: usize,
+    wp: usize,
+    colmask: *const f32,
+    gx: *mut f32,
+    gy: *mut f32,
+) -> [f32; 3] {
+    let (three, ten, k32) = (
+        _mm512_set1_ps(3.0),
+        _mm512_set1_ps(10.0),
+        _mm512_set1_ps(1.0 / 32.0),
+    );
+    let ds = |r: usize, cb: usize, k: __mmask16| {
+        let p = img.add(r * stride + cb);
+        let (a, b, c) = (load(k, p), load(k, p.add(1)), load(k, p.add(2)));
+        (
+            _mm512_sub_ps(c, a),
+            _mm512_fmadd_ps(three, _mm512_add_ps(a, c), _mm512_mul_ps(ten, b)),
+        )
+    };
+    let mut cb = 0;
+    while cb < wp {
+        let k = lanes(wp - cb);
+        let (mut d0, mut s0) = ds(0, cb, k);
+        let (mut d1, mut s1) = ds(1, cb, k);
+        // (As `fill_template`: the mask is 1 inside the window, `colmask` beyond it.)
+        let scale = if cb + 16 <= win {
+            k32
+        } else {
+            _mm512_mul_ps(load(k, colmask.add(cb)), k32)
+        };
+        for r in 0..win {
+            let (d2, s2) = ds(r + 2, cb, k);
+            let sx = _mm512_fmadd_ps(three, _mm512_add_ps(d0, d2), _mm512_mul_ps(ten, d1));
+            let o = r * wp + cb;
+            store(gx.add(o), k, _mm512_mul_ps(scale, sx));
+            store(gy.add(o), k, _mm512_mul_ps(scale, _mm512_sub_ps(s2, s0)));
+            (d0, s0, d1, s1) = (d1, s1, d2, s2);
+        }
+        cb += 16;
+    }
+    #[inline(always)]
+    unsafe fn step(s: &mut [__m512; 3], k: __mmask16, x: *const f32, y: *const f32) {
+        let (x, y) = (load(k, x), load(k, y));
+        s[0] = _mm512_fmadd_ps(x, x, s[0]);
+        s[1] = _mm512_fmadd_ps(x, y, s[1]);
+        s[2] = _mm512_fmadd_ps(y, y, s[2]);
+    }
+    let n = win * wp;
+    let (mut a, mut b) = ([_mm512_setzero_ps(); 3], [_mm512_setzero_ps(); 3]);
+    let mut i = 0;
+    while i + 32 <= n {
+        step(&mut a, 0xFFFF, gx.add(i), gy.add(i));
+        step(&mut b, 0xFFFF, gx.add(i + 16), gy.add(i + 16));
+        i += 32;
+    }
+    while i < n {
+        step(&mut a, lanes(n - i), gx.add(i), gy.add(i));
+        i += 16;
+    }
+    reduce_pairs(&a, &b)
+}
+
 /// `super::template_sums`, alternate vectors into two sets of accumulators.
 #[target_feature(enable = "avx512f,avx512bw,avx2,fma")]
 unsafe fn template_sums(
