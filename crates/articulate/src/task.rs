@@ -407,7 +407,7 @@ impl AreaMemory {
         }
     }
 
-    /// Add the pixels `area` of `now` (one measurement's), mapped to the first frame by
+    /// Add the pixels `area` of `now` (one comparison's), mapped to the first frame by
     /// `now_from_first`'s inverse.
     fn add(
         cells: &mut std::collections::BTreeMap<(i32, i32), u32>,
@@ -475,9 +475,9 @@ impl LinkShapes {
 /// Each link's visible area in `now` (see [`crate::link_area`]), found from the bodies' motions
 /// since `first`, the first frame of the interaction, and since the last measurement's frame
 /// (which `memory` keeps), each comparison added to what `memory` holds from earlier ones; a
-/// link whose area is too small to stand for it keeps its features. `state` has the bodies' features
-/// in both frames (`*_points_first`, `*_points`, in the same order), from which the motions are
-/// fitted.
+/// link whose area is too small to stand for it keeps its features. `state` has the bodies'
+/// features in both frames (`*_points_first`, `*_points`, in the same order), from which the
+/// motions are fitted.
 ///
 /// Why the second reference: a part of a link that the other link covered in the first frame (a
 /// blade's edge beside the pivot, under the other blade) has no first appearance to be matched

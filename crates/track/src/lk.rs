@@ -875,7 +875,8 @@ pub(crate) fn track_point(
 /// tracker will test), or 0 when it cannot be computed.
 pub(crate) fn window_min_eig(level: &Level, x: f32, y: f32, w: &mut Window) -> f32 {
     // A window on a pixel inside the image needs only its gradient sums (the detector's case):
-    // the same values as the template's (`simd::gradient_moments`), a third of the work.
+    // the same values as the template's (`simd::gradient_moments`), without its patch, values
+    // and mask.
     let (hw, wp, win) = (w.hw, w.wp, w.win);
     if let Some((base, 0.0, 0.0)) =
         origin(level, [x, y], hw, wp, win, 1, simd::patch_width(wp) - wp)
