@@ -901,6 +901,7 @@ pub(crate) fn window_min_eig(level: &Level, x: f32, y: f32, w: &mut Window) -> f
                 win,
                 wp,
                 &w.colmask,
+                &w.rowmask,
                 &mut w.gx,
                 &mut w.gy,
             ) {

@@ -108,6 +108,7 @@ pub(crate) fn gradient_moments(
     win: usize,
     wp: usize,
     colmask: &[f32],
+    rowmask: &[f32],
     gx: &mut [f32],
     gy: &mut [f32],
 ) -> Option<[f32; 3]> {
@@ -116,6 +117,7 @@ pub(crate) fn gradient_moments(
     if wp % LANES != 0
         || start + (win + 2) * stride + pw + 1 > img.len()
         || colmask.len() < wp
+        || rowmask.len() < win
         || gx.len() < n
         || gy.len() < n
     {
@@ -131,7 +133,8 @@ pub(crate) fn gradient_moments(
             };
             // SAFETY: AVX2 and FMA are present (checked at run time). The kernel reads
             // `img[start + r * stride + c]` for r < win + 2, c < wp + 2 <= pw, `colmask[..wp]`,
-            // and writes `gx`, `gy` `[..win wp]`: within the lengths checked above.
+            // `rowmask[..win]`, and writes `gx`, `gy` `[..win wp]`: within the lengths checked
+            // above.
             return Some(unsafe {
                 kernel(
                     img.as_ptr().add(start),
@@ -139,6 +142,7 @@ pub(crate) fn gradient_moments(
                     win,
                     wp,
                     colmask.as_ptr(),
+                    rowmask.as_ptr(),
                     gx.as_mut_ptr(),
                     gy.as_mut_ptr(),
                 )
@@ -1002,6 +1006,89 @@ mod avx {
         ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]))
     }
 
+    /// The template window's Scharr gradients (times the mask) from `win + 2` rows of `src`
+    /// (patch pixel `(r, c)` at `src[r * src_stride + c]`), and, with `VALUES`, its values `t`
+    /// and mask `m` (not touched without). `fill_template` and `gradient_moments` share these
+    /// lines, so that their gradients are the same bits.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn scharr<const VALUES: bool>(
+        src: *const f32,
+        src_stride: usize,
+        win: usize,
+        wp: usize,
+        colmask: *const f32,
+        rowmask: *const f32,
+        uncut: super::UncutMasks,
+        t: *mut f32,
+        gx: *mut f32,
+        gy: *mut f32,
+        m: *mut f32,
+    ) {
+        let (three, ten, k) = (
+            _mm256_set1_ps(3.0),
+            _mm256_set1_ps(10.0),
+            _mm256_set1_ps(1.0 / 32.0),
+        );
+        // Horizontal difference, [3 10 3] smoothing and centre of patch row `r` at block `cb`.
+        let ds = |r: usize, cb: usize| {
+            let p = src.add(r * src_stride + cb);
+            let (a, b, c) = (
+                _mm256_loadu_ps(p),
+                _mm256_loadu_ps(p.add(1)),
+                _mm256_loadu_ps(p.add(2)),
+            );
+            (
+                _mm256_sub_ps(c, a),
+                _mm256_fmadd_ps(three, _mm256_add_ps(a, c), _mm256_mul_ps(ten, b)),
+                b,
+            )
+        };
+        let mut cb = 0;
+        while cb < wp {
+            let (mut d0, mut s0, _) = ds(0, cb);
+            let (mut d1, mut s1, mut b1) = ds(1, cb);
+            if uncut != super::UncutMasks::No && cb + 8 <= win {
+                // Inside the image and the window: the mask is 1 (and already in `m`, or written).
+                let write_m = uncut == super::UncutMasks::WriteMask;
+                let ones = _mm256_set1_ps(1.0);
+                for r in 0..win {
+                    let (d2, s2, b2) = ds(r + 2, cb);
+                    let sx = _mm256_fmadd_ps(three, _mm256_add_ps(d0, d2), _mm256_mul_ps(ten, d1));
+                    let o = r * wp + cb;
+                    if VALUES {
+                        _mm256_storeu_ps(t.add(o), b1);
+                    }
+                    _mm256_storeu_ps(gx.add(o), _mm256_mul_ps(k, sx));
+                    _mm256_storeu_ps(gy.add(o), _mm256_mul_ps(k, _mm256_sub_ps(s2, s0)));
+                    if VALUES && write_m {
+                        _mm256_storeu_ps(m.add(o), ones);
+                    }
+                    (d0, s0, d1, s1, b1) = (d1, s1, d2, s2, b2);
+                }
+                cb += 8;
+                continue;
+            }
+            let cm = _mm256_loadu_ps(colmask.add(cb));
+            for r in 0..win {
+                let (d2, s2, b2) = ds(r + 2, cb);
+                let mk = _mm256_mul_ps(cm, _mm256_set1_ps(*rowmask.add(r)));
+                let mk32 = _mm256_mul_ps(mk, k);
+                let sx = _mm256_fmadd_ps(three, _mm256_add_ps(d0, d2), _mm256_mul_ps(ten, d1));
+                let o = r * wp + cb;
+                _mm256_storeu_ps(gx.add(o), _mm256_mul_ps(mk32, sx));
+                _mm256_storeu_ps(gy.add(o), _mm256_mul_ps(mk32, _mm256_sub_ps(s2, s0)));
+                if VALUES {
+                    _mm256_storeu_ps(t.add(o), b1);
+                    _mm256_storeu_ps(m.add(o), mk);
+                }
+                (d0, s0, d1, s1, b1) = (d1, s1, d2, s2, b2);
+            }
+            cb += 8;
+        }
+    }
+
     /// The template (see `super::fill_template`) in AVX2 + FMA (`wp` a multiple of 8). Patch rows
     /// are `wp + 8` wide: the interpolation writes all of them (reading `img` columns up to
     /// `wp + 8`); the derivatives read patch columns up to `wp + 1`. The Scharr filter, the copy of
@@ -1043,63 +1130,7 @@ mod avx {
         }
         let hw = win / 2;
         let c0s = *patch.add((hw + 1) * pw + hw + 1);
-        let (three, ten, k) = (
-            _mm256_set1_ps(3.0),
-            _mm256_set1_ps(10.0),
-            _mm256_set1_ps(1.0 / 32.0),
-        );
-        // Horizontal difference, [3 10 3] smoothing and centre of patch row `r` at block `cb`.
-        let ds = |r: usize, cb: usize| {
-            let p = patch.add(r * pw + cb);
-            let (a, b, c) = (
-                _mm256_loadu_ps(p),
-                _mm256_loadu_ps(p.add(1)),
-                _mm256_loadu_ps(p.add(2)),
-            );
-            (
-                _mm256_sub_ps(c, a),
-                _mm256_fmadd_ps(three, _mm256_add_ps(a, c), _mm256_mul_ps(ten, b)),
-                b,
-            )
-        };
-        let mut cb = 0;
-        while cb < wp {
-            let (mut d0, mut s0, _) = ds(0, cb);
-            let (mut d1, mut s1, mut b1) = ds(1, cb);
-            if uncut != super::UncutMasks::No && cb + 8 <= win {
-                // Inside the image and the window: the mask is 1 (and already in `m`, or written).
-                let write_m = uncut == super::UncutMasks::WriteMask;
-                let ones = _mm256_set1_ps(1.0);
-                for r in 0..win {
-                    let (d2, s2, b2) = ds(r + 2, cb);
-                    let sx = _mm256_fmadd_ps(three, _mm256_add_ps(d0, d2), _mm256_mul_ps(ten, d1));
-                    let o = r * wp + cb;
-                    _mm256_storeu_ps(t.add(o), b1);
-                    _mm256_storeu_ps(gx.add(o), _mm256_mul_ps(k, sx));
-                    _mm256_storeu_ps(gy.add(o), _mm256_mul_ps(k, _mm256_sub_ps(s2, s0)));
-                    if write_m {
-                        _mm256_storeu_ps(m.add(o), ones);
-                    }
-                    (d0, s0, d1, s1, b1) = (d1, s1, d2, s2, b2);
-                }
-                cb += 8;
-                continue;
-            }
-            let cm = _mm256_loadu_ps(colmask.add(cb));
-            for r in 0..win {
-                let (d2, s2, b2) = ds(r + 2, cb);
-                let mk = _mm256_mul_ps(cm, _mm256_set1_ps(*rowmask.add(r)));
-                let mk32 = _mm256_mul_ps(mk, k);
-                let sx = _mm256_fmadd_ps(three, _mm256_add_ps(d0, d2), _mm256_mul_ps(ten, d1));
-                let o = r * wp + cb;
-                _mm256_storeu_ps(t.add(o), b1);
-                _mm256_storeu_ps(gx.add(o), _mm256_mul_ps(mk32, sx));
-                _mm256_storeu_ps(gy.add(o), _mm256_mul_ps(mk32, _mm256_sub_ps(s2, s0)));
-                _mm256_storeu_ps(m.add(o), mk);
-                (d0, s0, d1, s1, b1) = (d1, s1, d2, s2, b2);
-            }
-            cb += 8;
-        }
+        scharr::<true>(patch, pw, win, wp, colmask, rowmask, uncut, t, gx, gy, m);
         // The sums in a second pass over the window just written (in L1): summing in the pass
         // above would need more registers than AVX2 has.
         (c0s, template_sums(t, gx, gy, m, win * wp, c0s))
@@ -1143,6 +1174,7 @@ mod avx {
 
     /// `super::gradient_moments`: the Scharr filter of [`fill_template`] on the image itself, and
     /// the three sums in `template_sums`' order.
+    #[allow(clippy::too_many_arguments)]
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn gradient_moments(
         img: *const f32,
@@ -1150,46 +1182,15 @@ mod avx {
         win: usize,
         wp: usize,
         colmask: *const f32,
+        rowmask: *const f32,
         gx: *mut f32,
         gy: *mut f32,
     ) -> [f32; 3] {
-        let (three, ten, k) = (
-            _mm256_set1_ps(3.0),
-            _mm256_set1_ps(10.0),
-            _mm256_set1_ps(1.0 / 32.0),
+        let none = std::ptr::null_mut();
+        let uncut = super::UncutMasks::MaskWritten;
+        scharr::<false>(
+            img, stride, win, wp, colmask, rowmask, uncut, none, gx, gy, none,
         );
-        let ds = |r: usize, cb: usize| {
-            let p = img.add(r * stride + cb);
-            let (a, b, c) = (
-                _mm256_loadu_ps(p),
-                _mm256_loadu_ps(p.add(1)),
-                _mm256_loadu_ps(p.add(2)),
-            );
-            (
-                _mm256_sub_ps(c, a),
-                _mm256_fmadd_ps(three, _mm256_add_ps(a, c), _mm256_mul_ps(ten, b)),
-            )
-        };
-        let mut cb = 0;
-        while cb < wp {
-            let (mut d0, mut s0) = ds(0, cb);
-            let (mut d1, mut s1) = ds(1, cb);
-            // (As `fill_template`: the mask is 1 inside the window, `colmask` beyond it.)
-            let scale = if cb + 8 <= win {
-                k
-            } else {
-                _mm256_mul_ps(_mm256_loadu_ps(colmask.add(cb)), k)
-            };
-            for r in 0..win {
-                let (d2, s2) = ds(r + 2, cb);
-                let sx = _mm256_fmadd_ps(three, _mm256_add_ps(d0, d2), _mm256_mul_ps(ten, d1));
-                let o = r * wp + cb;
-                _mm256_storeu_ps(gx.add(o), _mm256_mul_ps(scale, sx));
-                _mm256_storeu_ps(gy.add(o), _mm256_mul_ps(scale, _mm256_sub_ps(s2, s0)));
-                (d0, s0, d1, s1) = (d1, s1, d2, s2);
-            }
-            cb += 8;
-        }
         let mut s = [_mm256_setzero_ps(); 3];
         let mut i = 0;
         while i < win * wp {

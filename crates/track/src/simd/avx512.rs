@@ -94,6 +94,84 @@ unsafe fn lane_index() -> __m512 {
     )
 }
 
+/// The template window's Scharr gradients (times the mask) from `win + 2` rows of `src` (patch
+/// pixel `(r, c)` at `src[r * src_stride + c]`, window pixel `(r, c)` its `(r + 1, c + 1)`), and,
+/// with `VALUES`, its values `t` and mask `m` (not touched without). `fill_template` and
+/// `gradient_moments` share these lines, so that their gradients are the same bits.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+#[target_feature(enable = "avx512f,avx512bw,avx2,fma")]
+unsafe fn scharr<const VALUES: bool>(
+    src: *const f32,
+    src_stride: usize,
+    win: usize,
+    wp: usize,
+    colmask: *const f32,
+    rowmask: *const f32,
+    uncut: super::UncutMasks,
+    t: *mut f32,
+    gx: *mut f32,
+    gy: *mut f32,
+    m: *mut f32,
+) {
+    let (three, ten, k32) = (
+        _mm512_set1_ps(3.0),
+        _mm512_set1_ps(10.0),
+        _mm512_set1_ps(1.0 / 32.0),
+    );
+    let ds = |r: usize, cb: usize, k: __mmask16| {
+        let p = src.add(r * src_stride + cb);
+        let (a, b, c) = (load(k, p), load(k, p.add(1)), load(k, p.add(2)));
+        (
+            _mm512_sub_ps(c, a),
+            _mm512_fmadd_ps(three, _mm512_add_ps(a, c), _mm512_mul_ps(ten, b)),
+            b,
+        )
+    };
+    let mut cb = 0;
+    while cb < wp {
+        let k = lanes(wp - cb);
+        let (mut d0, mut s0, _) = ds(0, cb, k);
+        let (mut d1, mut s1, mut b1) = ds(1, cb, k);
+        if uncut != super::UncutMasks::No && cb + 16 <= win {
+            let write_m = uncut == super::UncutMasks::WriteMask;
+            let ones = _mm512_set1_ps(1.0);
+            for r in 0..win {
+                let (d2, s2, b2) = ds(r + 2, cb, k);
+                let sx = _mm512_fmadd_ps(three, _mm512_add_ps(d0, d2), _mm512_mul_ps(ten, d1));
+                let o = r * wp + cb;
+                if VALUES {
+                    _mm512_storeu_ps(t.add(o), b1);
+                }
+                _mm512_storeu_ps(gx.add(o), _mm512_mul_ps(k32, sx));
+                _mm512_storeu_ps(gy.add(o), _mm512_mul_ps(k32, _mm512_sub_ps(s2, s0)));
+                if VALUES && write_m {
+                    _mm512_storeu_ps(m.add(o), ones);
+                }
+                (d0, s0, d1, s1, b1) = (d1, s1, d2, s2, b2);
+            }
+            cb += 16;
+            continue;
+        }
+        let cm = load(k, colmask.add(cb));
+        for r in 0..win {
+            let (d2, s2, b2) = ds(r + 2, cb, k);
+            let mk = _mm512_mul_ps(cm, _mm512_set1_ps(*rowmask.add(r)));
+            let mk32 = _mm512_mul_ps(mk, k32);
+            let sx = _mm512_fmadd_ps(three, _mm512_add_ps(d0, d2), _mm512_mul_ps(ten, d1));
+            let o = r * wp + cb;
+            store(gx.add(o), k, _mm512_mul_ps(mk32, sx));
+            store(gy.add(o), k, _mm512_mul_ps(mk32, _mm512_sub_ps(s2, s0)));
+            if VALUES {
+                store(t.add(o), k, b1);
+                store(m.add(o), k, mk);
+            }
+            (d0, s0, d1, s1, b1) = (d1, s1, d2, s2, b2);
+        }
+        cb += 16;
+    }
+}
+
 /// `super::fill_template` (see `super::avx::fill_template` for the layout).
 #[allow(clippy::too_many_arguments)]
 #[target_feature(enable = "avx512f,avx512bw,avx2,fma")]
@@ -131,63 +209,13 @@ pub(super) unsafe fn fill_template(
     }
     let hw = win / 2;
     let c0s = *patch.add((hw + 1) * pw + hw + 1);
-    let (three, ten, k32) = (
-        _mm512_set1_ps(3.0),
-        _mm512_set1_ps(10.0),
-        _mm512_set1_ps(1.0 / 32.0),
-    );
-    let ds = |r: usize, cb: usize, k: __mmask16| {
-        let p = patch.add(r * pw + cb);
-        let (a, b, c) = (load(k, p), load(k, p.add(1)), load(k, p.add(2)));
-        (
-            _mm512_sub_ps(c, a),
-            _mm512_fmadd_ps(three, _mm512_add_ps(a, c), _mm512_mul_ps(ten, b)),
-            b,
-        )
-    };
-    let mut cb = 0;
-    while cb < wp {
-        let k = lanes(wp - cb);
-        let (mut d0, mut s0, _) = ds(0, cb, k);
-        let (mut d1, mut s1, mut b1) = ds(1, cb, k);
-        if uncut != super::UncutMasks::No && cb + 16 <= win {
-            let write_m = uncut == super::UncutMasks::WriteMask;
-            let ones = _mm512_set1_ps(1.0);
-            for r in 0..win {
-                let (d2, s2, b2) = ds(r + 2, cb, k);
-                let sx = _mm512_fmadd_ps(three, _mm512_add_ps(d0, d2), _mm512_mul_ps(ten, d1));
-                let o = r * wp + cb;
-                _mm512_storeu_ps(t.add(o), b1);
-                _mm512_storeu_ps(gx.add(o), _mm512_mul_ps(k32, sx));
-                _mm512_storeu_ps(gy.add(o), _mm512_mul_ps(k32, _mm512_sub_ps(s2, s0)));
-                if write_m {
-                    _mm512_storeu_ps(m.add(o), ones);
-                }
-                (d0, s0, d1, s1, b1) = (d1, s1, d2, s2, b2);
-            }
-            cb += 16;
-            continue;
-        }
-        let cm = load(k, colmask.add(cb));
-        for r in 0..win {
-            let (d2, s2, b2) = ds(r + 2, cb, k);
-            let mk = _mm512_mul_ps(cm, _mm512_set1_ps(*rowmask.add(r)));
-            let mk32 = _mm512_mul_ps(mk, k32);
-            let sx = _mm512_fmadd_ps(three, _mm512_add_ps(d0, d2), _mm512_mul_ps(ten, d1));
-            let o = r * wp + cb;
-            store(t.add(o), k, b1);
-            store(gx.add(o), k, _mm512_mul_ps(mk32, sx));
-            store(gy.add(o), k, _mm512_mul_ps(mk32, _mm512_sub_ps(s2, s0)));
-            store(m.add(o), k, mk);
-            (d0, s0, d1, s1, b1) = (d1, s1, d2, s2, b2);
-        }
-        cb += 16;
-    }
+    scharr::<true>(patch, pw, win, wp, colmask, rowmask, uncut, t, gx, gy, m);
     (c0s, template_sums(t, gx, gy, m, win * wp, c0s))
 }
 
 /// `super::gradient_moments`: the Scharr filter of `fill_template` on the image itself (its
 /// patch's values at a whole pixel), and the three sums in `template_sums`' order.
+#[allow(clippy::too_many_arguments)]
 #[target_feature(enable = "avx512f,avx512bw,avx2,fma")]
 pub(super) unsafe fn gradient_moments(
     img: *const f32,
@@ -195,43 +223,15 @@ pub(super) unsafe fn gradient_moments(
     win: usize,
     wp: usize,
     colmask: *const f32,
+    rowmask: *const f32,
     gx: *mut f32,
     gy: *mut f32,
 ) -> [f32; 3] {
-    let (three, ten, k32) = (
-        _mm512_set1_ps(3.0),
-        _mm512_set1_ps(10.0),
-        _mm512_set1_ps(1.0 / 32.0),
+    let none = std::ptr::null_mut();
+    let uncut = super::UncutMasks::MaskWritten;
+    scharr::<false>(
+        img, stride, win, wp, colmask, rowmask, uncut, none, gx, gy, none,
     );
-    let ds = |r: usize, cb: usize, k: __mmask16| {
-        let p = img.add(r * stride + cb);
-        let (a, b, c) = (load(k, p), load(k, p.add(1)), load(k, p.add(2)));
-        (
-            _mm512_sub_ps(c, a),
-            _mm512_fmadd_ps(three, _mm512_add_ps(a, c), _mm512_mul_ps(ten, b)),
-        )
-    };
-    let mut cb = 0;
-    while cb < wp {
-        let k = lanes(wp - cb);
-        let (mut d0, mut s0) = ds(0, cb, k);
-        let (mut d1, mut s1) = ds(1, cb, k);
-        // (As `fill_template`: the mask is 1 inside the window, `colmask` beyond it.)
-        let scale = if cb + 16 <= win {
-            k32
-        } else {
-            _mm512_mul_ps(load(k, colmask.add(cb)), k32)
-        };
-        for r in 0..win {
-            let (d2, s2) = ds(r + 2, cb, k);
-            let sx = _mm512_fmadd_ps(three, _mm512_add_ps(d0, d2), _mm512_mul_ps(ten, d1));
-            let o = r * wp + cb;
-            store(gx.add(o), k, _mm512_mul_ps(scale, sx));
-            store(gy.add(o), k, _mm512_mul_ps(scale, _mm512_sub_ps(s2, s0)));
-            (d0, s0, d1, s1) = (d1, s1, d2, s2);
-        }
-        cb += 16;
-    }
     #[inline(always)]
     unsafe fn step(s: &mut [__m512; 3], k: __mmask16, x: *const f32, y: *const f32) {
         let (x, y) = (load(k, x), load(k, y));
