@@ -512,38 +512,33 @@ pub fn link_shapes(
         .chain(&state.pushed_points)
         .map(|q| (q[0] - p[0]).hypot(q[1] - p[1]))
         .fold(0.0f64, f64::max);
-    let mut areas = link_areas(
-        first,
-        now,
-        &[ma, mb],
-        p,
-        params.reach_factor * reach,
-        params,
-    );
-    let pushed_area = areas.pop().unwrap_or_default();
-    let root_area = areas.pop().unwrap_or_default();
-    let mut found = vec![(root_area, pushed_area)];
-    // The same against the last measurement's frame: what the other link hid in the first frame
-    // (a blade's edge beside the pivot, under the other blade) was seen there, and has moved
-    // since.
+    // The areas against the first frame, and against the last measurement's frame: what the
+    // other link hid in the first frame (a blade's edge beside the pivot, under the other blade)
+    // was seen there, and has moved since.
+    let mut references = vec![(first, ma, mb)];
     if let Some(then) = &memory.previous {
         if let (Some(ra), Some(rb)) = (
             robust_rigid_fit(&then.root, &state.root_points),
             robust_rigid_fit(&then.pushed, &state.pushed_points),
         ) {
-            let mut again = link_areas(
-                &then.frame,
+            references.push((&then.frame, ra, rb));
+        }
+    }
+    let mut found: Vec<(Vec<[f64; 2]>, Vec<[f64; 2]>)> = references
+        .into_iter()
+        .map(|(reference, ra, rb)| {
+            let mut areas = link_areas(
+                reference,
                 now,
                 &[ra, rb],
                 p,
                 params.reach_factor * reach,
                 params,
             );
-            let pushed_again = again.pop().unwrap_or_default();
-            let root_again = again.pop().unwrap_or_default();
-            found.push((root_again, pushed_again));
-        }
-    }
+            let pushed_area = areas.pop().unwrap_or_default();
+            (areas.pop().unwrap_or_default(), pushed_area)
+        })
+        .collect();
     memory.previous = Some(Measured {
         frame: now.clone(),
         root: state.root_points.clone(),
