@@ -524,7 +524,7 @@ pub fn link_shapes(
             references.push((&then.frame, ra, rb));
         }
     }
-    let mut found: Vec<(Vec<[f64; 2]>, Vec<[f64; 2]>)> = references
+    let mut found: Vec<_> = references
         .into_iter()
         .map(|(reference, ra, rb)| {
             let mut areas = link_areas(
