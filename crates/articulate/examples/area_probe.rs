@@ -147,7 +147,12 @@ fn probe(object: &str, seed: u64) {
     );
     // AREA_PROBE_PNG=DIR: the last frame, dimmed, with each link's found cells (own link green,
     // elsewhere blue) and its visible pixels no cell covers (red).
-    if let Ok(dir) = std::env::var("AREA_PROBE_PNG") {
+    // Per link: its cells, its link by the truth, and its visible pixels (to mark those missed).
+    type Drawn<'a> = (&'a [[f64; 2]], usize, Option<&'a [[f64; 2]]>);
+    let picture = |name: &str, links: [Drawn; 2]| {
+        let Ok(dir) = std::env::var("AREA_PROBE_PNG") else {
+            return;
+        };
         let mut img = last.clone();
         for p in img.pixels_mut() {
             p.0 = p.0.map(|v| v / 2);
@@ -158,20 +163,31 @@ fn probe(object: &str, seed: u64) {
                 .iter()
                 .any(|c| (c[0] - q[0]).abs() <= half && (c[1] - q[1]).abs() <= half)
         };
-        for (cells, vis, own) in [(&shapes.root, &va, la), (&shapes.pushed, &vb, lb)] {
-            for q in vis.iter().filter(|q| !covered(cells, **q)) {
+        for (cells, own, visible) in links {
+            for q in visible
+                .unwrap_or(&[])
+                .iter()
+                .filter(|q| !covered(cells, **q))
+            {
                 img.put_pixel(q[0] as u32, q[1] as u32, image::Rgb([255, 0, 0]));
             }
-            for c in cells.iter() {
+            for c in cells {
                 let on = truth.body_at(k, c[0], c[1]) == Body::Link(own);
                 let colour = if on { [0, 220, 0] } else { [40, 120, 255] };
                 img.put_pixel(c[0] as u32, c[1] as u32, image::Rgb(colour));
             }
         }
-        let path = format!("{dir}/{object}-{seed}.png");
+        let path = format!("{dir}/{object}-{seed}{name}.png");
         img.save(&path).expect("write the picture");
         println!("  wrote {path}");
-    }
+    };
+    picture(
+        "",
+        [
+            (&shapes.root, la, Some(&va)),
+            (&shapes.pushed, lb, Some(&vb)),
+        ],
+    );
     println!(
         "  visible pixels: root {} (found {:.0} %), pushed {} (found {:.0} %); angle on them {:.2}",
         va.len(),
@@ -191,22 +207,7 @@ fn probe(object: &str, seed: u64) {
             angle(loop_a, loop_b),
             angle(&own_la, &own_lb),
         );
-        if let Ok(dir) = std::env::var("AREA_PROBE_PNG") {
-            let mut img = last.clone();
-            for p in img.pixels_mut() {
-                p.0 = p.0.map(|v| v / 2);
-            }
-            for (cells, own) in [(loop_a, a), (loop_b, b)] {
-                for c in cells.iter() {
-                    let on = truth.body_at(k, c[0], c[1]) == Body::Link(own);
-                    let colour = if on { [0, 220, 0] } else { [40, 120, 255] };
-                    img.put_pixel(c[0] as u32, c[1] as u32, image::Rgb(colour));
-                }
-            }
-            let path = format!("{dir}/{object}-{seed}-loop.png");
-            img.save(&path).expect("write the picture");
-            println!("  wrote {path}");
-        }
+        picture("-loop", [(loop_a, a, None), (loop_b, b, None)]);
     }
     println!(
         "{object} {seed}: end true {:?} measured {:.2}; again: all {:.2}, own-link only {:.2}, truth {:?}; \

@@ -328,6 +328,35 @@ fn inside(start: f32, c: usize, max: f32) -> f32 {
     }
 }
 
+impl Window {
+    /// The column and row masks of the window around `p` in `level` (`cut`: it reaches outside
+    /// the image). The masks of a window inside the image are the same every time: written only
+    /// when the last window was cut (most windows are not).
+    fn write_masks(&mut self, level: &Level, p: [f32; 2], cut: bool) {
+        if !(cut || self.masks_cut) {
+            return;
+        }
+        let (xmax, ymax) = ((level.w - 1) as f32, (level.h - 1) as f32);
+        let (x0, y0) = (p[0] - self.hw as f32, p[1] - self.hw as f32);
+        let win = self.win;
+        for (c, cm) in self.colmask.iter_mut().enumerate() {
+            *cm = if c < win && (!cut || inside(x0, c, xmax) > 0.0) {
+                1.0
+            } else {
+                0.0
+            };
+        }
+        for (r, rm) in self.rowmask.iter_mut().enumerate() {
+            *rm = if !cut || inside(y0, r, ymax) > 0.0 {
+                1.0
+            } else {
+                0.0
+            };
+        }
+        self.masks_cut = cut;
+    }
+}
+
 /// Interpolate the template window around `p` (level coordinates): intensities, Scharr gradients
 /// and a mask of the pixels inside the image; and its sums.
 pub(crate) fn build_template(level: &Level, p: [f32; 2], w: &mut Window) -> Option<Template> {
@@ -336,28 +365,8 @@ pub(crate) fn build_template(level: &Level, p: [f32; 2], w: &mut Window) -> Opti
     // the patch width on the right.
     let (base, ax, ay) = origin(level, p, hw, wp, win, 1, simd::patch_width(wp) - wp)?;
     let s = level.stride;
-    let (xmax, ymax) = ((level.w - 1) as f32, (level.h - 1) as f32);
-    let (x0, y0) = (p[0] - hw as f32, p[1] - hw as f32);
-    let cut = x0 < 0.0 || y0 < 0.0 || x0 + (win - 1) as f32 > xmax || y0 + (win - 1) as f32 > ymax;
-    // The masks of a window inside the image are the same every time: written only when the last
-    // window was cut (most windows are not).
-    if cut || w.masks_cut {
-        for (c, cm) in w.colmask.iter_mut().enumerate() {
-            *cm = if c < win && (!cut || inside(x0, c, xmax) > 0.0) {
-                1.0
-            } else {
-                0.0
-            };
-        }
-        for (r, rm) in w.rowmask.iter_mut().enumerate() {
-            *rm = if !cut || inside(y0, r, ymax) > 0.0 {
-                1.0
-            } else {
-                0.0
-            };
-        }
-        w.masks_cut = cut;
-    }
+    let cut = is_cut(level, p, hw);
+    w.write_masks(level, p, cut);
     // The mask of a window inside the image stays in `w.m` from one such window to the next.
     let uncut = if cut {
         w.m_uncut = false;
@@ -881,18 +890,8 @@ pub(crate) fn window_min_eig(level: &Level, x: f32, y: f32, w: &mut Window) -> f
     if let Some((base, 0.0, 0.0)) =
         origin(level, [x, y], hw, wp, win, 1, simd::patch_width(wp) - wp)
     {
-        let (x0, y0) = (x - hw as f32, y - hw as f32);
-        let (xmax, ymax) = ((level.w - 1) as f32, (level.h - 1) as f32);
-        let cut =
-            x0 < 0.0 || y0 < 0.0 || x0 + (win - 1) as f32 > xmax || y0 + (win - 1) as f32 > ymax;
-        if !cut {
-            if w.masks_cut {
-                for (c, cm) in w.colmask.iter_mut().enumerate() {
-                    *cm = if c < win { 1.0 } else { 0.0 };
-                }
-                w.rowmask.fill(1.0);
-                w.masks_cut = false;
-            }
+        if !is_cut(level, [x, y], hw) {
+            w.write_masks(level, [x, y], false);
             let s = level.stride;
             if let Some([h11, h12, h22]) = simd::gradient_moments(
                 &level.img,
