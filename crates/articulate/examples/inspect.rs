@@ -49,6 +49,9 @@ fn main() {
         params.track.redetect = true;
         params.track.redetect_every = every.parse().unwrap();
     }
+    if std::env::var("NOREPEAT").is_ok() {
+        params.track.reject_repeats = false;
+    }
     let mut scene = Scene::new(&spec, seed).expect("scene");
     let frames = scene.explore().expect("explore");
     let truth = scene.truth();
@@ -168,6 +171,35 @@ fn main() {
                 .or_insert(0) += 1;
         }
         println!("body {k}: {c:?}");
+        // FEATURE=id: that feature's every frame, tracked against the truth, and what covers
+        // its true place (the arm, another link).
+        if let Some(want) = std::env::var("FEATURE")
+            .ok()
+            .and_then(|s| s.parse::<u32>().ok())
+        {
+            for &v in &b.vertices {
+                let f = &g.features[v as usize];
+                if f.id != want {
+                    continue;
+                }
+                let p0 = f.positions[0];
+                for (i, q) in f.positions.iter().enumerate() {
+                    let t = truth.track_point(0, [p0[0] as f64, p0[1] as f64], i);
+                    let on = t.map(|t| match truth.body_at(i, t[0], t[1]) {
+                        Body::Link(l) => format!("link{l}"),
+                        Body::Table => "table".into(),
+                        Body::Manipulator => "arm".into(),
+                    });
+                    println!(
+                        "      frame {i}: tracked ({:.1},{:.1}) truth {:?} on {:?}",
+                        q[0],
+                        q[1],
+                        t.map(|t| [(t[0] * 10.0).round() / 10.0, (t[1] * 10.0).round() / 10.0]),
+                        on
+                    );
+                }
+            }
+        }
         let detail: usize = std::env::var("DETAIL")
             .ok()
             .and_then(|s| s.parse().ok())

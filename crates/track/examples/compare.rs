@@ -105,7 +105,8 @@ fn pool(threads: usize) -> Res<rayon::ThreadPool> {
 /// `norigid`, `nonoise` (the correlation test without its noise correction), `nomonitor` (the
 /// default without appearance monitoring, `TrackerParams::min_appearance_correlation`),
 /// `nopredict` (the default without motion prediction, `TrackerParams::predict_motion`),
-/// `norescue` (the default without the occlusion rescue, `TrackerParams::occlusion_rescue`).
+/// `norescue` (the default without the occlusion rescue, `TrackerParams::occlusion_rescue`),
+/// `norepeat` (the default without the repeat test, `TrackerParams::reject_repeats`).
 fn config(name: &str) -> Res<TrackerParams> {
     let d = TrackerParams::default();
     Ok(match name {
@@ -116,6 +117,7 @@ fn config(name: &str) -> Res<TrackerParams> {
             min_appearance_correlation: None,
             predict_motion: false,
             occlusion_rescue: false,
+            reject_repeats: false,
             ..d
         },
         "nofb" => TrackerParams {
@@ -146,9 +148,13 @@ fn config(name: &str) -> Res<TrackerParams> {
             occlusion_rescue: false,
             ..d
         },
+        "norepeat" => TrackerParams {
+            reject_repeats: false,
+            ..d
+        },
         _ => {
             return Err(format!(
-                "unknown --config {name:?} (default, opencv, nofb, norigid, nonoise, nomonitor, realign, nopredict, norescue)"
+                "unknown --config {name:?} (default, opencv, nofb, norigid, nonoise, nomonitor, realign, nopredict, norescue, norepeat)"
             ))
         }
     })

@@ -32,7 +32,10 @@
 //!   Matas (ICPR 2010). A feature failing them whose window is only partly covered (the arm over
 //!   one side of it) is matched again robustly (iteratively reweighted least squares with
 //!   Tukey's biweight) and followed that way while the cover lasts
-//!   ([`TrackerParams::occlusion_rescue`]).
+//!   ([`TrackerParams::occlusion_rescue`]). A feature found more than a pixel from its
+//!   prediction must match there distinctly better than its texture matches itself the same
+//!   shift away (Lowe's ratio test, IJCV 2004), or it has landed on a repeat of its texture: a
+//!   knurl's period, further along an edge ([`TrackerParams::reject_repeats`]).
 //!
 //! The paper this project follows (Katz & Brock, ICRA 2008) tracked the 500 most distinctive
 //! features with OpenCV's implementation; [`TrackerParams::default`] has those values.
@@ -56,7 +59,8 @@
 //!   by a highlight or the lighting drift gets no allowance). Also Diverged: a feature whose
 //!   centre no longer looks as at its detection ([`TrackerParams::min_appearance_correlation`];
 //!   with [`TrackerParams::realign`], only when its detection patch is not found again within
-//!   1.5 px: `monitor`).
+//!   1.5 px: `monitor`), and one found away from its prediction on a repeat of its texture
+//!   ([`TrackerParams::reject_repeats`], `repeat`).
 //! - [`Status::ForwardBackward`]: tracking the new position back to the previous frame misses the
 //!   start by more than [`TrackerParams::fb_threshold`].
 //!
@@ -105,6 +109,7 @@ mod noise;
 mod occlusion;
 mod pyramid;
 mod region;
+mod repeat;
 mod rigid;
 mod seeded;
 mod simd;
@@ -225,6 +230,12 @@ pub struct TrackerParams {
     /// hidden ones; in the pipeline the toy's chain task gains most (`docs/benchmarks.md`,
     /// session 17).
     pub occlusion_rescue: bool,
+    /// A feature found away from where its motion predicted it (more than a pixel off) is lost
+    /// when that shift is a period of its own texture: the window around it in the previous
+    /// frame correlates with the window the shift away as `min_correlation` asks. On a knurled
+    /// grip or a printed grid, a window that loses its way for a frame lands a period over and
+    /// every later test agrees with it (see the `repeat` module): on.
+    pub reject_repeats: bool,
     /// Standard deviation of the frames' pixel noise, grey levels, for the correlation's noise
     /// correction: `None` (the default) estimates it from the first frame (Immerkær's operator,
     /// median of its response; see the `noise` module); `Some(0.0)` turns the correction off.
@@ -287,6 +298,7 @@ impl Default for TrackerParams {
             min_appearance_correlation: Some(0.7),
             realign: false,
             occlusion_rescue: true,
+            reject_repeats: true,
             noise_sigma: None,
             fb_threshold: Some(1.0),
             predict_motion: true,
@@ -658,6 +670,8 @@ struct Scratch {
     joint: Vec<f32>,
     rigid: rigid::RigidScratch,
     robust: occlusion::RobustScratch,
+    /// The two windows of the repeat test.
+    repeat: (Vec<f32>, Vec<f32>),
 }
 
 impl Scratch {
@@ -666,6 +680,7 @@ impl Scratch {
             window: Window::new(win),
             rigid: rigid::RigidScratch::default(),
             robust: occlusion::RobustScratch::default(),
+            repeat: Default::default(),
             joint: Vec::new(),
         }
     }
@@ -733,8 +748,51 @@ const PREDICTED_FINE_REACH_PX: f32 = 1.0;
 /// there the two directions disagree about a window that did match, which a shorter pyramid does
 /// not resolve (retrying those too kept more points but made more gross and hidden ones:
 /// `docs/benchmarks.md`).
+///
+/// A result more than [`PREDICTED_FINE_REACH_PX`] from the prediction whose shift from it is a
+/// period of the feature's texture ([`TrackerParams::reject_repeats`], the `repeat` module) is
+/// `Diverged`: the image cannot tell that motion from the predicted one.
 #[allow(clippy::too_many_arguments)]
 fn track_feature_lk(
+    prev: &Pyramid,
+    next: &Pyramid,
+    p: [f32; 2],
+    motion: [f32; 2],
+    params: &TrackerParams,
+    cfg: &LkConfig,
+    size: (f32, f32),
+    scratch: &mut Scratch,
+) -> (Status, [f32; 2], f32) {
+    let result = track_feature_attempts(prev, next, p, motion, params, cfg, size, scratch);
+    if !(params.reject_repeats && result.0 == Status::Tracked) {
+        return result;
+    }
+    let expected = if params.predict_motion {
+        [p[0] + motion[0], p[1] + motion[1]]
+    } else {
+        p
+    };
+    let shift = [result.1[0] - expected[0], result.1[1] - expected[1]];
+    if shift[0].hypot(shift[1]) > PREDICTED_FINE_REACH_PX
+        && repeat::repeats(
+            prev.level(0),
+            next.level(0),
+            p,
+            result.1,
+            shift,
+            params.window,
+            cfg.noise_var,
+            &mut scratch.repeat,
+        )
+    {
+        return (Status::Diverged, p, 0.0);
+    }
+    result
+}
+
+/// The attempts of [`track_feature_lk`], before its repeat test.
+#[allow(clippy::too_many_arguments)]
+fn track_feature_attempts(
     prev: &Pyramid,
     next: &Pyramid,
     p: [f32; 2],

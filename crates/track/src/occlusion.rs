@@ -109,7 +109,7 @@ impl RobustFit {
 /// Bilinear samples of the `cols x rows` grid of `level` whose first sample is at `(x0, y0)`
 /// (level coordinates), one pixel apart, into `out`; `None` when a sample would read outside the
 /// image itself (not its replicated border).
-fn sample_grid(
+pub(crate) fn sample_grid(
     level: &Level,
     x0: f32,
     y0: f32,

@@ -57,7 +57,8 @@ pub enum Status {
     Tracked = 0,
     /// Left the image (or its window did), or moved onto a pixel the tracker's mask ignores.
     OutOfView = 1,
-    /// Lucas–Kanade did not converge or its residual was too large (occlusion, appearance change).
+    /// Lucas–Kanade did not converge or its residual was too large (occlusion, appearance change),
+    /// or its match was no better than a repeat of its texture.
     Diverged = 2,
     /// Failed the forward–backward consistency check.
     ForwardBackward = 3,
