@@ -89,6 +89,12 @@ pub struct TrackArgs {
     /// within 1 px, no more gross or hidden ones: docs/benchmarks.md).
     #[arg(long)]
     pub no_rescue: bool,
+    /// Keep a feature found away from where its motion predicted it even when its window matches
+    /// there no better than its own texture matches itself the same shift away (a knurl's
+    /// period, further along a bar). By default it is lost: on the simulated pliers such features
+    /// slid along a handle under the arm's shadow and made a false body (docs/results.md).
+    #[arg(long)]
+    pub no_repeat_test: bool,
     /// Track only the scene's features, without the focus pass that adds features where the
     /// first pass saw motion (the focus pass reads the frames twice, so stdin never has it).
     #[arg(long)]

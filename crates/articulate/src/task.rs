@@ -854,8 +854,14 @@ fn track_points(
     if starts.is_empty() {
         return Ok(Vec::new());
     }
+    // No repeat test: a push starts the pushed link from rest, and a feature on a plain bar (a
+    // pliers' handle) moving along it is then judged a repeat of its texture and lost, though
+    // the pyramid followed it; each body's pose is a robust fit of its features, which sets a
+    // wrong one aside, but cannot use a lost one. With the test the held-out pliers 73 and 89
+    // ended 6.1° and 3.1° off (`docs/results.md`).
     let params = TrackerParams {
         redetect: false,
+        reject_repeats: false,
         ..TrackerParams::default()
     };
     let mut tracker =

@@ -111,3 +111,15 @@ fn toy_seeds_that_failed_before_session_6_are_right() {
         assert!(s.structure_correct, "toy seed {seed}: {:?}", s.problems);
     }
 }
+
+#[test]
+fn pliers_features_sliding_along_a_handle_make_no_body() {
+    // Held-out seeds of session 21: focus-pass features on the blue handle slid 8-10 px along it
+    // in the frame the arm's shadow reached them, and made a body with an extra joint. The
+    // tracker's repeat test (`TrackerParams::reject_repeats`) loses them.
+    for seed in [60, 62, 65, 78] {
+        let t = eval::trial("pliers", seed, &PipelineParams::default(), None).expect("trial runs");
+        let s = t.score.expect("scored");
+        assert!(s.structure_correct, "pliers seed {seed}: {:?}", s.problems);
+    }
+}

@@ -44,6 +44,7 @@ fn run(args: Args) -> Result<(), CliError> {
         redetect: args.redetect,
         predict_motion: !args.no_predict,
         occlusion_rescue: !args.no_rescue,
+        reject_repeats: !args.no_repeat_test,
         ..TrackerParams::default()
     };
     if args.no_monitor {
