@@ -749,9 +749,10 @@ const PREDICTED_FINE_REACH_PX: f32 = 1.0;
 /// not resolve (retrying those too kept more points but made more gross and hidden ones:
 /// `docs/benchmarks.md`).
 ///
-/// A result more than [`PREDICTED_FINE_REACH_PX`] from the prediction whose shift from it is a
-/// period of the feature's texture ([`TrackerParams::reject_repeats`], the `repeat` module) is
-/// `Diverged`: the image cannot tell that motion from the predicted one.
+/// A result more than [`PREDICTED_FINE_REACH_PX`] from the prediction whose window matches no
+/// better than the feature's texture matches itself that shift away (a knurl's period, further
+/// along a bar: [`TrackerParams::reject_repeats`], the `repeat` module) is `Diverged`: the image
+/// cannot tell that motion from the predicted one.
 #[allow(clippy::too_many_arguments)]
 fn track_feature_lk(
     prev: &Pyramid,
