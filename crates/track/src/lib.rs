@@ -231,10 +231,15 @@ pub struct TrackerParams {
     /// session 17).
     pub occlusion_rescue: bool,
     /// A feature found away from where its motion predicted it (more than a pixel off) is lost
-    /// when that shift is a period of its own texture: the window around it in the previous
-    /// frame correlates with the window the shift away as `min_correlation` asks. On a knurled
-    /// grip or a printed grid, a window that loses its way for a frame lands a period over and
-    /// every later test agrees with it (see the `repeat` module): on.
+    /// unless its window matches the found place distinctly better than the window matches its
+    /// own texture the same shift away in the previous frame (Lowe's ratio test, 0.8 on RMS
+    /// residuals, and by more than the frames' noise): otherwise it has landed on a repeat of
+    /// its texture, a knurl's period or further along a bar, and every later test agrees with
+    /// it (see the `repeat` module): on. On the simulated pliers such features slid along a
+    /// handle under the arm's shadow and made false bodies (`docs/results.md`, session 22). It
+    /// also loses a feature on a bar that truly starts to move along the bar, which the
+    /// pyramid's coarse levels had followed; the closed loop of `articulate`, which fits poses
+    /// robustly and needs every feature of a pushed link, tracks without it.
     pub reject_repeats: bool,
     /// Standard deviation of the frames' pixel noise, grey levels, for the correlation's noise
     /// correction: `None` (the default) estimates it from the first frame (Immerkær's operator,
