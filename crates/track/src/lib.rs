@@ -773,11 +773,7 @@ fn track_feature_lk(
     if !(params.reject_repeats && result.0 == Status::Tracked) {
         return result;
     }
-    let expected = if params.predict_motion {
-        [p[0] + motion[0], p[1] + motion[1]]
-    } else {
-        p
-    };
+    let expected = expected_position(p, motion, params);
     let shift = [result.1[0] - expected[0], result.1[1] - expected[1]];
     if shift[0].hypot(shift[1]) > PREDICTED_FINE_REACH_PX
         && repeat::repeats(
@@ -794,6 +790,16 @@ fn track_feature_lk(
         return (Status::Diverged, p, 0.0);
     }
     result
+}
+
+/// Where a feature at `p` whose last motion was `motion` is expected in the next frame: there
+/// with [`TrackerParams::predict_motion`], else where it was.
+fn expected_position(p: [f32; 2], motion: [f32; 2], params: &TrackerParams) -> [f32; 2] {
+    if params.predict_motion {
+        [p[0] + motion[0], p[1] + motion[1]]
+    } else {
+        p
+    }
 }
 
 /// The attempts of [`track_feature_lk`], before its repeat test.
@@ -879,11 +885,7 @@ fn track_feature(
     if !(rescuing && matches!(result.0, Status::Diverged | Status::ForwardBackward)) {
         return (result.0, result.1, result.2, Matched::Lk);
     }
-    let start = if params.predict_motion {
-        [p[0] + motion[0], p[1] + motion[1]]
-    } else {
-        p
-    };
+    let start = expected_position(p, motion, params);
     match rescue(prev, next, p, start, params, cfg, size, scratch) {
         // A feature the rescue kept is compromised: something is entering its window. It is
         // released once a later robust match finds the whole window matching.

@@ -69,9 +69,9 @@ pub(crate) fn repeats(
     let Some((ma, saa)) = centred_energy(a) else {
         return false;
     };
-    let frac = |v: f32| (v - v.floor()) as f64;
+    let frac = |v: f32| v - v.floor();
     let noise = noise_var as f64;
-    let noise_a = noise * bilinear_noise_factor(frac(p[0]) as f32, frac(p[1]) as f32) as f64;
+    let noise_a = noise * bilinear_noise_factor(frac(p[0]), frac(p[1])) as f64;
     let n = a.len() as f64;
     let var_a = saa / n;
     // The mean squared residual of the window around `p` in `prev` against the one around `q` in
@@ -87,7 +87,7 @@ pub(crate) fn repeats(
             .sum();
         let ncc = sab / (saa * sbb).sqrt();
         let gain2 = saa / sbb;
-        let noise_b = noise * bilinear_noise_factor(frac(q[0]) as f32, frac(q[1]) as f32) as f64;
+        let noise_b = noise * bilinear_noise_factor(frac(q[0]), frac(q[1])) as f64;
         Some((2.0 * var_a * (1.0 - ncc), noise_a + gain2 * noise_b))
     };
     let Some((matched, noise_m)) = residual(next, pos) else {
