@@ -64,11 +64,13 @@ fn main() {
         None,
     )
     .expect("pipeline");
-    let label = |p: [f32; 2]| match truth.body_at(0, p[0] as f64, p[1] as f64) {
+    // What the truth shows at (x, y) in frame `k`.
+    let on = |k: usize, x: f64, y: f64| match truth.body_at(k, x, y) {
         Body::Link(l) => format!("link{l}"),
         Body::Table => "table".into(),
         Body::Manipulator => "arm".into(),
     };
+    let label = |p: [f32; 2]| on(0, p[0] as f64, p[1] as f64);
     let mut detected = std::collections::BTreeMap::new();
     for t in &out.tracks.tracks {
         if t.first_frame == 0 {
@@ -87,11 +89,7 @@ fn main() {
     for t in &out.tracks.tracks {
         if t.first_frame > 0 && t.covers(t.first_frame, last as u32) {
             let p = t.positions[0];
-            let at = match truth.body_at(t.first_frame as usize, p[0] as f64, p[1] as f64) {
-                Body::Link(l) => format!("link{l}"),
-                Body::Table => "table".into(),
-                Body::Manipulator => "arm".into(),
-            };
+            let at = on(t.first_frame as usize, p[0] as f64, p[1] as f64);
             late.entry(at).or_default().push(t.first_frame);
         }
     }
@@ -185,17 +183,13 @@ fn main() {
                 let p0 = f.positions[0];
                 for (i, q) in f.positions.iter().enumerate() {
                     let t = truth.track_point(0, [p0[0] as f64, p0[1] as f64], i);
-                    let on = t.map(|t| match truth.body_at(i, t[0], t[1]) {
-                        Body::Link(l) => format!("link{l}"),
-                        Body::Table => "table".into(),
-                        Body::Manipulator => "arm".into(),
-                    });
+                    let under = t.map(|t| on(i, t[0], t[1]));
                     println!(
                         "      frame {i}: tracked ({:.1},{:.1}) truth {:?} on {:?}",
                         q[0],
                         q[1],
                         t.map(|t| [(t[0] * 10.0).round() / 10.0, (t[1] * 10.0).round() / 10.0]),
-                        on
+                        under
                     );
                 }
             }
