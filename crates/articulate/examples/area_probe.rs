@@ -7,6 +7,8 @@
 //! link, the table (split by the side of the link it lies on, along the simulator's shadow
 //! offset), the arm. The angle is given on the whole areas, on the own-link pixels only, on the
 //! links' truly visible pixels, and by the truth. `AREA_PROBE_PNG=DIR` also draws them.
+//! The loop's cells off their link are split by their distance from it: the rim along the
+//! outline (within 3 px) and the far ones, with the angle left by each.
 //!
 //! The one measurement is not the loop's: the loop keeps the cells found in two measurements or
 //! more since the first frame, and where the links end near their first-frame pose one
@@ -208,6 +210,38 @@ fn probe(object: &str, seed: u64) {
             angle(&own_la, &own_lb),
         );
         picture("-loop", [(loop_a, a, None), (loop_b, b, None)]);
+        // What the cells off their link do: the angle without those more than 3 px from it (the
+        // far ones: blobs of the board), and without those within 3 px (the rim along the
+        // outline).
+        let near_own = |q: &[f64; 2], own: usize| {
+            (-3..=3).any(|dy| {
+                (-3..=3).any(|dx| {
+                    truth.body_at(k, q[0] + dx as f64, q[1] + dy as f64) == Body::Link(own)
+                })
+            })
+        };
+        let split = |cells: &[[f64; 2]], own: usize| {
+            let (mut no_far, mut no_rim) = (Vec::new(), Vec::new());
+            for &q in cells {
+                let on = truth.body_at(k, q[0], q[1]) == Body::Link(own);
+                let near = near_own(&q, own);
+                if on || near {
+                    no_far.push(q);
+                }
+                if on || !near {
+                    no_rim.push(q);
+                }
+            }
+            (no_far, no_rim)
+        };
+        let ((fa, ra), (fb, rb)) = (split(loop_a, a), split(loop_b, b));
+        println!(
+            "  the loop's areas without the cells more than 3 px off their link: {:.2} ({} and {} cells left out); without those within 3 px: {:.2}",
+            angle(&fa, &fb),
+            loop_a.len() - fa.len(),
+            loop_b.len() - fb.len(),
+            angle(&ra, &rb)
+        );
     }
     println!(
         "{object} {seed}: end true {:?} measured {:.2}; again: all {:.2}, own-link only {:.2}, truth {:?}; \

@@ -22,9 +22,12 @@
 //!    factor;
 //! 3. the place `M_b⁻¹ q` it came from changed too (a plain board matches a plain board under any
 //!    motion: where the link was and the board is now would pass 1 and 2);
-//! 4. the patch does not look like the board around the object (where the other link was in the
-//!    first frame and the board is now, the board can also match the board the motion maps from,
-//!    with the place it came from changed by a link moving in);
+//! 4. the patch does not look like the board around the links, the searched pixels that did not
+//!    change between the frames (where the other link was in the first frame and the board is
+//!    now, the board can also match the board the motion maps from, with the place it came from
+//!    changed by a link moving in; the unchanged pixels among the links, not a ring of the scene
+//!    beyond them, because the light is uneven: on a white board the ring was lit 3-6 % less than
+//!    the board between the links, and the board there passed for a link);
 //! 5. nor does the pixel itself: a pixel of the board just beside the link has the link's edge in
 //!    its patch, which moves with the link, and passes 1-4; the link's area would then reach a
 //!    pixel beyond its outline all round, which pulls its axis towards its long outlines (the
@@ -170,11 +173,18 @@ impl Light {
     };
 }
 
+/// Grid step of the scene's samples (the ring, the board around the links), pixels.
+const RING_STEP: usize = 3;
+
+/// Fewest unchanged samples among the links for them to stand for the board; fewer (a search
+/// that the links fill) take the ring's.
+const MIN_BOARD_SAMPLES: usize = 16;
+
 /// Pixel centres on a sparse grid of the ring from `radius` to `radius + 64` px around `centre`:
 /// the scene around the object, nearly all of it static.
 fn ring(now: &RgbImage, centre: [f64; 2], radius: f64) -> Vec<[f64; 2]> {
     let outer = radius + 64.0;
-    let step = 3usize;
+    let step = RING_STEP;
     let y_lo = (centre[1] - outer).max(0.0) as i32;
     let y_hi = (centre[1] + outer).min(now.height() as f64 - 1.0) as i32;
     let x_lo = (centre[0] - outer).max(0.0) as i32;
@@ -275,8 +285,8 @@ fn background_level(
     d[d.len() / 2]
 }
 
-/// The look of the scene around the object now: its median colour, and how far (patch distance)
-/// the ring's pixels typically are from it.
+/// The look of the board now: the median colour of its samples, and how far (patch distance)
+/// they typically are from it.
 struct Board {
     colour: [f64; 3],
     spread: f64,
@@ -318,8 +328,8 @@ impl Board {
         sum / n
     }
 
-    /// Whether the patch around `q` is as close to the board's colour as the ring's pixels
-    /// typically are (and within the noise bound `accept` of it at least).
+    /// Whether the patch around `q` is as close to the board's colour as its samples typically
+    /// are (and within the noise bound `accept` of it at least).
     fn looks_like(&self, now: &RgbImage, q: [f64; 2], r: i32, accept: f64) -> bool {
         let bound = (2.0 * self.spread).max(accept);
         self.spread.is_finite() && Board::distance(self.colour, now, q, r) <= bound
@@ -354,25 +364,46 @@ pub fn link_areas(
     }
     // Noise-free synthetic frames would give 0; one grey level² keeps the bound meaningful.
     let accepts = levels.map(|level| params.explain_factor * level.max(1.0));
-    let board = Board::of(now, &samples, r);
-    let board_pixel = Board::of(now, &samples, 0);
-    let back: Vec<Rigid2> = first_to_now.iter().map(Rigid2::inverse).collect();
-    // Each pixel's distances under each body's motion (one buffer for the whole search).
-    let mut d: Vec<[f64; 2]> = Vec::with_capacity(back.len());
     let y_lo = (centre[1] - radius).max(0.0) as i32;
     let y_hi = (centre[1] + radius).min(now.height() as f64 - 1.0) as i32;
     let x_lo = (centre[0] - radius).max(0.0) as i32;
     let x_hi = (centre[0] + radius).min(now.width() as f64 - 1.0) as i32;
+    let within = |x: i32, y: i32| (x as f64 - centre[0]).hypot(y as f64 - centre[1]) <= radius;
+    // The static explanation suffices: the pixel did not change.
+    let unchanged =
+        |still: [f64; 2]| (0..2).all(|kind| still[kind] <= params.separation * accepts[kind]);
+    // The board around the links: the unchanged pixels of the search, on the ring's grid step.
+    let mut around: Vec<[f64; 2]> = Vec::new();
+    for y in (y_lo..=y_hi).step_by(RING_STEP) {
+        for x in (x_lo..=x_hi).step_by(RING_STEP) {
+            let q = [x as f64, y as f64];
+            if within(x, y)
+                && patch_distances(first, now, &light, q, None, r).is_some_and(unchanged)
+            {
+                around.push(q);
+            }
+        }
+    }
+    let around = if around.len() >= MIN_BOARD_SAMPLES {
+        around
+    } else {
+        samples
+    };
+    let board = Board::of(now, &around, r);
+    let board_pixel = Board::of(now, &around, 0);
+    let back: Vec<Rigid2> = first_to_now.iter().map(Rigid2::inverse).collect();
+    // Each pixel's distances under each body's motion (one buffer for the whole search).
+    let mut d: Vec<[f64; 2]> = Vec::with_capacity(back.len());
     for y in y_lo..=y_hi {
         for x in x_lo..=x_hi {
-            if (x as f64 - centre[0]).hypot(y as f64 - centre[1]) > radius {
+            if !within(x, y) {
                 continue;
             }
             let q = [x as f64, y as f64];
             let Some(still) = patch_distances(first, now, &light, q, None, r) else {
                 continue;
             };
-            if (0..2).all(|kind| still[kind] <= params.separation * accepts[kind]) {
+            if unchanged(still) {
                 continue;
             }
             d.clear();
@@ -597,6 +628,50 @@ mod tests {
             &AreaParams::default(),
         );
         assert!(areas.iter().all(|a| a.is_empty()));
+    }
+
+    #[test]
+    fn the_board_lit_brighter_among_the_links_than_around_them_is_not_a_link() {
+        // A bar through its pivot (a shears' link: blade and handle) turns a quarter turn, on a
+        // board lit 6 % brighter within 45 px of the pivot than in the ring beyond the search.
+        // Where the bar was, the board now matches the board the motion maps from, and that place
+        // changed (the bar's other half lies there now): tests 1-3 pass there, and only the board's
+        // colour tells the board.
+        let (pivot, half_length, turn) = ([80.0, 80.0], 40.0, std::f64::consts::FRAC_PI_2);
+        let on = |theta: f64, x: f64, y: f64, margin: f64| {
+            let (dx, dy) = (x - pivot[0], y - pivot[1]);
+            let (s, c) = theta.sin_cos();
+            let (u, v) = (c * dx + s * dy, -s * dx + c * dy);
+            u.abs() < half_length + margin && v.abs() < 4.0 + margin
+        };
+        let scene = |theta: f64| {
+            RgbImage::from_fn(176, 176, |x, y| {
+                let (xf, yf) = (x as f64, y as f64);
+                let v = if on(theta, xf, yf, 0.0) {
+                    70.0
+                } else {
+                    let dust = ((x * 7 + y * 13) % 11) as f64;
+                    let r = (xf - pivot[0]).hypot(yf - pivot[1]);
+                    // 1.06 to 45 px, 1 from 55 px.
+                    let light = 1.0 + 0.06 * ((55.0 - r) / 10.0).clamp(0.0, 1.0);
+                    (200.0 + dust) * light
+                };
+                let v = v.round().clamp(0.0, 255.0) as u8;
+                Rgb([v, v, v])
+            })
+        };
+        let areas = link_areas(
+            &scene(0.0),
+            &scene(turn),
+            &[Rigid2::about(pivot, turn)],
+            pivot,
+            50.0,
+            &AreaParams::default(),
+        );
+        let found = &areas[0];
+        let ghosts = found.iter().filter(|q| !on(turn, q[0], q[1], 1.5)).count();
+        assert_eq!(ghosts, 0, "{ghosts} of {} pixels off the bar", found.len());
+        assert!(found.len() > 300, "{}", found.len());
     }
 
     #[test]
