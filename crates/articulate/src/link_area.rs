@@ -336,6 +336,141 @@ impl Board {
     }
 }
 
+/// The searched disc's pixel bounds.
+#[derive(Clone, Copy)]
+struct Search {
+    centre: [f64; 2],
+    radius: f64,
+    x_lo: i32,
+    x_hi: i32,
+    y_lo: i32,
+    y_hi: i32,
+}
+
+impl Search {
+    fn of(now: &RgbImage, centre: [f64; 2], radius: f64) -> Search {
+        Search {
+            centre,
+            radius,
+            y_lo: (centre[1] - radius).max(0.0) as i32,
+            y_hi: (centre[1] + radius).min(now.height() as f64 - 1.0) as i32,
+            x_lo: (centre[0] - radius).max(0.0) as i32,
+            x_hi: (centre[0] + radius).min(now.width() as f64 - 1.0) as i32,
+        }
+    }
+
+    fn within(&self, x: i32, y: i32) -> bool {
+        (x as f64 - self.centre[0]).hypot(y as f64 - self.centre[1]) <= self.radius
+    }
+}
+
+/// What the two frames say about the scene around the links: the light's change, the noise
+/// bounds, and the board's look.
+struct Survey {
+    r: i32,
+    light: Light,
+    /// The noise bound of each kind of patch distance (plain, up to an offset).
+    accepts: [f64; 2],
+    /// The board's look, patches and pixels.
+    board: Board,
+    board_pixel: Board,
+    search: Search,
+}
+
+impl Survey {
+    /// `None` when the frames differ in size or the noise cannot be measured.
+    fn of(
+        first: &RgbImage,
+        now: &RgbImage,
+        centre: [f64; 2],
+        radius: f64,
+        params: &AreaParams,
+    ) -> Option<Survey> {
+        if first.dimensions() != now.dimensions()
+            || !centre[0].is_finite()
+            || !centre[1].is_finite()
+            || !radius.is_finite()
+        {
+            return None;
+        }
+        let r = params.patch_radius.max(0);
+        let samples = ring(now, centre, radius);
+        let light = fit_light(first, now, &samples).unwrap_or(Light::SAME);
+        let levels = [0, 1].map(|kind| background_level(first, now, &light, &samples, r, kind));
+        if !levels[0].is_finite() || !levels[1].is_finite() {
+            return None;
+        }
+        // Noise-free synthetic frames would give 0; one grey level² keeps the bound meaningful.
+        let accepts = levels.map(|level| params.explain_factor * level.max(1.0));
+        let search = Search::of(now, centre, radius);
+        let mut survey = Survey {
+            r,
+            light,
+            accepts,
+            board: Board::of(now, &samples, r),
+            board_pixel: Board::of(now, &samples, 0),
+            search,
+        };
+        // The board around the links: the unchanged pixels of the search, on the ring's grid
+        // step (the ring's where the links fill the search).
+        let mut around: Vec<[f64; 2]> = Vec::new();
+        for y in (search.y_lo..=search.y_hi).step_by(RING_STEP) {
+            for x in (search.x_lo..=search.x_hi).step_by(RING_STEP) {
+                let q = [x as f64, y as f64];
+                if search.within(x, y)
+                    && patch_distances(first, now, &light, q, None, r)
+                        .is_some_and(|still| survey.unchanged(still, params))
+                {
+                    around.push(q);
+                }
+            }
+        }
+        if around.len() >= MIN_BOARD_SAMPLES {
+            survey.board = Board::of(now, &around, r);
+            survey.board_pixel = Board::of(now, &around, 0);
+        }
+        Some(survey)
+    }
+
+    /// Whether the static explanation suffices: the pixel did not change.
+    fn unchanged(&self, still: [f64; 2], params: &AreaParams) -> bool {
+        (0..2).all(|kind| still[kind] <= params.separation * self.accepts[kind])
+    }
+
+    /// Whether the pixel `q` of `now`, or its patch, looks like the board.
+    fn board_like(&self, now: &RgbImage, q: [f64; 2]) -> bool {
+        self.board.looks_like(now, q, self.r, self.accepts[0])
+            || self.board_pixel.looks_like(now, q, 0, self.accepts[0])
+    }
+}
+
+/// Whether each of `points` of `now` (image coordinates), or the patch around it, looks like the
+/// board between the links, judged as [`link_areas`] judges its pixels (test 4 and 5), with the
+/// same arguments: a part of a link's area remembered from an earlier measurement that the board
+/// now shows was not the link. All `false` when the frames cannot be compared.
+pub fn board_like(
+    first: &RgbImage,
+    now: &RgbImage,
+    centre: [f64; 2],
+    radius: f64,
+    params: &AreaParams,
+    points: &[[f64; 2]],
+) -> Vec<bool> {
+    match Survey::of(first, now, centre, radius, params) {
+        Some(survey) => points
+            .iter()
+            .map(|&q| {
+                let inside = q[0] >= 0.0
+                    && q[1] >= 0.0
+                    && q[0] <= now.width() as f64 - 1.0
+                    && q[1] <= now.height() as f64 - 1.0;
+                inside && survey.board_like(now, q)
+            })
+            .collect(),
+        None => vec![false; points.len()],
+    }
+}
+
 /// For each body, the pixels of `now` (centres, image coordinates) within `radius` of `centre`
 /// that its motion `first_to_now[b]` explains and nothing else does (see the module docs).
 /// Empty lists when the frames differ in size or the background level cannot be measured.
@@ -348,49 +483,19 @@ pub fn link_areas(
     params: &AreaParams,
 ) -> Vec<Vec<[f64; 2]>> {
     let mut out = vec![Vec::new(); first_to_now.len()];
-    if first.dimensions() != now.dimensions()
-        || !centre[0].is_finite()
-        || !centre[1].is_finite()
-        || !radius.is_finite()
-    {
+    let Some(survey) = Survey::of(first, now, centre, radius, params) else {
         return out;
-    }
-    let r = params.patch_radius.max(0);
-    let samples = ring(now, centre, radius);
-    let light = fit_light(first, now, &samples).unwrap_or(Light::SAME);
-    let levels = [0, 1].map(|kind| background_level(first, now, &light, &samples, r, kind));
-    if !levels[0].is_finite() || !levels[1].is_finite() {
-        return out;
-    }
-    // Noise-free synthetic frames would give 0; one grey level² keeps the bound meaningful.
-    let accepts = levels.map(|level| params.explain_factor * level.max(1.0));
-    let y_lo = (centre[1] - radius).max(0.0) as i32;
-    let y_hi = (centre[1] + radius).min(now.height() as f64 - 1.0) as i32;
-    let x_lo = (centre[0] - radius).max(0.0) as i32;
-    let x_hi = (centre[0] + radius).min(now.width() as f64 - 1.0) as i32;
-    let within = |x: i32, y: i32| (x as f64 - centre[0]).hypot(y as f64 - centre[1]) <= radius;
-    // The static explanation suffices: the pixel did not change.
-    let unchanged =
-        |still: [f64; 2]| (0..2).all(|kind| still[kind] <= params.separation * accepts[kind]);
-    // The board around the links: the unchanged pixels of the search, on the ring's grid step.
-    let mut around: Vec<[f64; 2]> = Vec::new();
-    for y in (y_lo..=y_hi).step_by(RING_STEP) {
-        for x in (x_lo..=x_hi).step_by(RING_STEP) {
-            let q = [x as f64, y as f64];
-            if within(x, y)
-                && patch_distances(first, now, &light, q, None, r).is_some_and(unchanged)
-            {
-                around.push(q);
-            }
-        }
-    }
-    let around = if around.len() >= MIN_BOARD_SAMPLES {
-        around
-    } else {
-        samples
     };
-    let board = Board::of(now, &around, r);
-    let board_pixel = Board::of(now, &around, 0);
+    let (r, light, accepts) = (survey.r, survey.light, survey.accepts);
+    let Search {
+        x_lo,
+        x_hi,
+        y_lo,
+        y_hi,
+        ..
+    } = survey.search;
+    let within = |x: i32, y: i32| survey.search.within(x, y);
+    let unchanged = |still: [f64; 2]| survey.unchanged(still, params);
     let back: Vec<Rigid2> = first_to_now.iter().map(Rigid2::inverse).collect();
     // Each pixel's distances under each body's motion (one buffer for the whole search).
     let mut d: Vec<[f64; 2]> = Vec::with_capacity(back.len());
@@ -455,10 +560,7 @@ pub fn link_areas(
             // taken for a link. Nor one whose own colour is the board's: beside the outline the
             // patch holds the link's edge and follows its motion while the pixel is the board.
             if let Some(best) = explained {
-                let accept = accepts[0];
-                if !board.looks_like(now, q, r, accept)
-                    && !board_pixel.looks_like(now, q, 0, accept)
-                {
+                if !survey.board_like(now, q) {
                     out[best].push(q);
                 }
             }
@@ -672,6 +774,34 @@ mod tests {
         let ghosts = found.iter().filter(|q| !on(turn, q[0], q[1], 1.5)).count();
         assert_eq!(ghosts, 0, "{ghosts} of {} pixels off the bar", found.len());
         assert!(found.len() > 300, "{}", found.len());
+    }
+
+    #[test]
+    fn where_the_bar_was_is_board_now_and_where_it_is_is_not() {
+        let turn = 0.6;
+        // Points along the bar's axis, 20-45 px from the pivot, where it was and where it is.
+        let along = |theta: f64| -> Vec<[f64; 2]> {
+            (20..=45)
+                .map(|u| {
+                    let (s, c) = theta.sin_cos();
+                    [PIVOT[0] + c * u as f64, PIVOT[1] + s * u as f64]
+                })
+                .collect()
+        };
+        let judge = |points: &[[f64; 2]]| {
+            board_like(
+                &scene(0.0, 1.0),
+                &scene(turn, 1.0),
+                PIVOT,
+                60.0,
+                &AreaParams::default(),
+                points,
+            )
+        };
+        assert!(judge(&along(0.0)).iter().all(|&b| b));
+        assert!(judge(&along(turn)).iter().all(|&b| !b));
+        // Off the image: not the board (nothing is known there).
+        assert_eq!(judge(&[[-5.0, 10.0]]), vec![false]);
     }
 
     #[test]

@@ -20,7 +20,7 @@ use image::RgbImage;
 use serde::Serialize;
 
 use crate::cli::CliError;
-use crate::link_area::{link_areas, AreaParams};
+use crate::link_area::{board_like, link_areas, AreaParams};
 use articulate_joints::JointSet;
 use articulate_model::Model;
 
@@ -484,6 +484,11 @@ impl LinkShapes {
 /// with, and its link's axis, without it, turns away from it. Once the links have opened it is
 /// seen, and the next measurement finds it from that frame. (Every earlier measurement's frame as
 /// a reference was tried: fewer trials within 2°, `docs/results.md`.)
+///
+/// The cells remembered are judged again in `now`: those where the board shows now
+/// ([`crate::link_area::board_like`]) are left out of this measurement's areas (a cell of board
+/// found twice in earlier measurements, where a link was in their reference frames, moves with
+/// the link's other cells and would stay in its area for good).
 pub fn link_shapes(
     first: &RgbImage,
     now: &RgbImage,
@@ -579,8 +584,19 @@ pub fn link_shapes(
             (feats, 0)
         }
     };
-    let (root, na) = pick(memory.shape(&memory.root, &ma), features.root);
-    let (pushed, nb) = pick(memory.shape(&memory.pushed, &mb), features.pushed);
+    // What the board shows now was not the link, whenever it was found: a ghost found twice in
+    // earlier measurements (board where a link was in their reference frames) moves with the
+    // link's cells, and the cells at the outline's rim are board now.
+    let mut root_cells = memory.shape(&memory.root, &ma);
+    let mut pushed_cells = memory.shape(&memory.pushed, &mb);
+    let radius = params.reach_factor * reach;
+    for cells in [&mut root_cells, &mut pushed_cells] {
+        let board = board_like(first, now, p, radius, params, cells);
+        let mut is_board = board.into_iter();
+        cells.retain(|_| !is_board.next().unwrap_or(false));
+    }
+    let (root, na) = pick(root_cells, features.root);
+    let (pushed, nb) = pick(pushed_cells, features.pushed);
     LinkShapes {
         root,
         pushed,
