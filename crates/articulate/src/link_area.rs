@@ -33,6 +33,9 @@
 //!    pixel beyond its outline all round, which pulls its axis towards its long outlines (the
 //!    scissors' finger rings).
 //!
+//! [`board_like`] makes tests 4 and 5 alone on given points: the closed loop judges the cells of
+//! a link's area it remembers from earlier measurements again in each new frame with it.
+//!
 //! Both frames are compared after a gain and bias per colour channel fitted on a ring of the
 //! scene around the object (the exposure drifts over an interaction); the noise level is the
 //! data's, the median patch distance of that ring between the frames. Pixels the motion did not
