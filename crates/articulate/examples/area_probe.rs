@@ -8,7 +8,9 @@
 //! offset), the arm. The angle is given on the whole areas, on the own-link pixels only, on the
 //! links' truly visible pixels, and by the truth. `AREA_PROBE_PNG=DIR` also draws them.
 //! The loop's cells off their link are split by their distance from it: the rim along the
-//! outline (within 3 px) and the far ones, with the angle left by each.
+//! outline (within 3 px) and the far ones, with the angle left by each. `NOLIGHT=1` turns the
+//! simulator's lighting drift (gain, gradient, vignetting) off and `NOHIGHLIGHT=1` its highlights
+//! fixed in the image, to see what the light does to a trial.
 //!
 //! The one measurement is not the loop's: the loop keeps the cells found in two measurements or
 //! more since the first frame, and where the links end near their first-frame pose one
@@ -33,7 +35,13 @@ fn main() {
 }
 
 fn probe(object: &str, seed: u64) {
-    let spec = articulate::eval::scene_spec(object).expect("object");
+    let mut spec = articulate::eval::scene_spec(object).expect("object");
+    if std::env::var("NOLIGHT").is_ok() {
+        spec.nuisances.lighting_drift = false;
+    }
+    if std::env::var("NOHIGHLIGHT").is_ok() {
+        spec.nuisances.highlights = false;
+    }
     let mut scene = Scene::new(&spec, seed).expect("scene");
     let frames = scene.explore().expect("explore");
     let out = articulate::eval::learn_frames(&frames, "sim", &spec, &PipelineParams::default())
