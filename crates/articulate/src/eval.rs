@@ -682,6 +682,42 @@ pub fn task_table(trials: &[Trial], tolerance: f64) -> String {
     s
 }
 
+/// The trials of [`task_table`] that missed, one phrase each in the trials' order: the task ended
+/// beyond `tolerance` of its target by the truth (with the true and the measured end), had no
+/// final figure (with the loop's reason), or did not run (the structure was wrong, or the
+/// pipeline failed).
+pub fn task_misses(trials: &[Trial], tolerance: f64) -> Vec<String> {
+    trials
+        .iter()
+        .filter_map(|t| {
+            let name = format!("{} {}", t.object, t.seed);
+            let Some(task) = &t.task else {
+                let why = match (&t.error, &t.score) {
+                    (Some(e), _) => format!("the pipeline failed: {e}"),
+                    (None, Some(s)) if !s.structure_correct => "the structure was wrong".into(),
+                    _ => "no task".into(),
+                };
+                return Some(format!("{name} (not run: {why})"));
+            };
+            let unit = if task.unit == "px" { " px" } else { "°" };
+            match task.true_error() {
+                Some(e) if e <= tolerance => None,
+                Some(_) => Some(format!(
+                    "{name} ({:.2}{unit} true, {:.2}{unit} measured)",
+                    task.true_value.unwrap_or(f64::NAN),
+                    task.measured
+                )),
+                None => Some(format!(
+                    "{name} (no final figure: {})",
+                    task.reason
+                        .as_deref()
+                        .unwrap_or("the truth cannot score the end")
+                )),
+            }
+        })
+        .collect()
+}
+
 /// One row of [`joints_task_table`]: every joint of an object brought to a target, per object.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct JointsTaskRow {
@@ -870,6 +906,36 @@ mod tests {
         assert!(
             table.contains("| x | 4 | 3 | 1 | 1 (25%) | 4 of 5 |"),
             "{table}"
+        );
+    }
+
+    #[test]
+    fn the_task_misses_name_each_trial_and_why() {
+        let target = Target::Angle(90f64.to_radians());
+        let ended = |seed: u64, truth: Option<f64>| {
+            let mut t = trial(&[(1.0, true)], 0);
+            t.seed = seed;
+            let mut task = TaskOutcome::failed(target, "a joint limit".into());
+            task.true_value = truth;
+            task.measured = 90.1;
+            t.task = Some(task);
+            t
+        };
+        let mut not_run = trial(&[(1.0, false)], 1);
+        not_run.seed = 7;
+        let trials = vec![
+            ended(1, Some(91.5)),
+            ended(2, Some(87.5)),
+            ended(3, None),
+            not_run,
+        ];
+        assert_eq!(
+            task_misses(&trials, 2.0),
+            vec![
+                "x 2 (87.50° true, 90.10° measured)".to_string(),
+                "x 3 (no final figure: a joint limit)".to_string(),
+                "x 7 (not run: the structure was wrong)".to_string(),
+            ]
         );
     }
 

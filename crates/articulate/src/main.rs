@@ -167,7 +167,8 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         first_seed: u64,
         /// Also run the closed-loop task: open to `--angle`, or, where the model has a prismatic
-        /// joint (the toy), slide it to `--slide`.
+        /// joint (the toy), slide it to `--slide`. The table is followed by the trials that
+        /// ended beyond 2° or 2 px of the target by the truth, or did not run, and why.
         #[arg(long)]
         task: bool,
         /// Target angle for `--task`, degrees.
@@ -1055,6 +1056,13 @@ fn run(args: Args) -> Result<(), CliError> {
                 text += &format!("\n{}", eval::joints_task_table(&trials, TASK_TOLERANCE));
             } else if task {
                 text += &format!("\n{}", eval::task_table(&trials, TASK_TOLERANCE));
+                let misses = eval::task_misses(&trials, TASK_TOLERANCE);
+                if !misses.is_empty() {
+                    text += &format!(
+                        "\nBeyond {TASK_TOLERANCE}° or {TASK_TOLERANCE} px of the target, or not run: {}.\n",
+                        misses.join(", ")
+                    );
+                }
             }
             text += &format!(
                 "\n{} trials in {:.1} s\n",
