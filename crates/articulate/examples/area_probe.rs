@@ -10,7 +10,8 @@
 //! The loop's cells off their link are split by their distance from it: the rim along the
 //! outline (within 3 px) and the far ones, with the angle left by each. `NOLIGHT=1` turns the
 //! simulator's lighting drift (gain, gradient, vignetting) off and `NOHIGHLIGHT=1` its highlights
-//! fixed in the image, to see what the light does to a trial.
+//! fixed in the image, to see what the light does to a trial. Each link's fitted motion (the
+//! one the areas are found with) is compared with the truth's over its visible pixels.
 //!
 //! The one measurement is not the loop's: the loop keeps the cells found in two measurements or
 //! more since the first frame, and where the links end near their first-frame pose one
@@ -143,6 +144,47 @@ fn probe(object: &str, seed: u64) {
         v
     };
     let (va, vb) = (visible(la), visible(lb));
+    // How far the motions the areas are found with (fitted to the bodies' features, first frame
+    // to now) put each link's visible pixels from where the truth's motion puts them, in the
+    // first frame: a motion a fraction of a pixel off spoils the match of a textured part.
+    for (name, link, first_pts, now_pts, vis) in [
+        (
+            "root",
+            la,
+            &state.root_points_first,
+            &state.root_points,
+            &va,
+        ),
+        (
+            "pushed",
+            lb,
+            &state.pushed_points_first,
+            &state.pushed_points,
+            &vb,
+        ),
+    ] {
+        let (Some(fit), Some(p0), Some(pk)) = (
+            task::robust_rigid_fit(first_pts, now_pts),
+            truth.links[link].poses.first(),
+            truth.links[link].poses.get(k),
+        ) else {
+            continue;
+        };
+        let now_from_first = pk.compose(&p0.inverse());
+        let back_true = now_from_first.inverse();
+        let back_fit = fit.inverse();
+        let mut err: Vec<f64> = vis
+            .iter()
+            .map(|q| {
+                let (a, b) = (back_true.apply(*q), back_fit.apply(*q));
+                (a[0] - b[0]).hypot(a[1] - b[1])
+            })
+            .collect();
+        err.sort_by(|a, b| a.total_cmp(b));
+        if let (Some(m), Some(x)) = (err.get(err.len() / 2), err.last()) {
+            println!("  {name} link's fitted motion against the truth's, over its visible pixels: median {m:.2} px, most {x:.2} px");
+        }
+    }
     let far = |pts: &[[f64; 2]]| {
         pts.iter()
             .map(|q| (q[0] - state.pivot[0]).hypot(q[1] - state.pivot[1]))
