@@ -339,6 +339,12 @@ impl Board {
     }
 }
 
+/// Whether the static explanation of a pixel, its patch distances `still` between the frames,
+/// is within the noise bounds `accepts` (times the separation): the pixel did not change.
+fn unchanged(accepts: &[f64; 2], still: [f64; 2], params: &AreaParams) -> bool {
+    (0..2).all(|kind| still[kind] <= params.separation * accepts[kind])
+}
+
 /// The searched disc's pixel bounds.
 #[derive(Clone, Copy)]
 struct Search {
@@ -406,14 +412,6 @@ impl Survey {
         // Noise-free synthetic frames would give 0; one grey level² keeps the bound meaningful.
         let accepts = levels.map(|level| params.explain_factor * level.max(1.0));
         let search = Search::of(now, centre, radius);
-        let mut survey = Survey {
-            r,
-            light,
-            accepts,
-            board: Board::of(now, &samples, r),
-            board_pixel: Board::of(now, &samples, 0),
-            search,
-        };
         // The board around the links: the unchanged pixels of the search, on the ring's grid
         // step (the ring's where the links fill the search).
         let mut around: Vec<[f64; 2]> = Vec::new();
@@ -422,22 +420,25 @@ impl Survey {
                 let q = [x as f64, y as f64];
                 if search.within(x, y)
                     && patch_distances(first, now, &light, q, None, r)
-                        .is_some_and(|still| survey.unchanged(still, params))
+                        .is_some_and(|still| unchanged(&accepts, still, params))
                 {
                     around.push(q);
                 }
             }
         }
-        if around.len() >= MIN_BOARD_SAMPLES {
-            survey.board = Board::of(now, &around, r);
-            survey.board_pixel = Board::of(now, &around, 0);
-        }
-        Some(survey)
-    }
-
-    /// Whether the static explanation suffices: the pixel did not change.
-    fn unchanged(&self, still: [f64; 2], params: &AreaParams) -> bool {
-        (0..2).all(|kind| still[kind] <= params.separation * self.accepts[kind])
+        let board_samples = if around.len() >= MIN_BOARD_SAMPLES {
+            &around
+        } else {
+            &samples
+        };
+        Some(Survey {
+            r,
+            light,
+            accepts,
+            board: Board::of(now, board_samples, r),
+            board_pixel: Board::of(now, board_samples, 0),
+            search,
+        })
     }
 
     /// Whether the pixel `q` of `now`, or its patch, looks like the board.
@@ -498,7 +499,7 @@ pub fn link_areas(
         ..
     } = survey.search;
     let within = |x: i32, y: i32| survey.search.within(x, y);
-    let unchanged = |still: [f64; 2]| survey.unchanged(still, params);
+    let unchanged = |still: [f64; 2]| unchanged(&accepts, still, params);
     let back: Vec<Rigid2> = first_to_now.iter().map(Rigid2::inverse).collect();
     // Each pixel's distances under each body's motion (one buffer for the whole search).
     let mut d: Vec<[f64; 2]> = Vec::with_capacity(back.len());

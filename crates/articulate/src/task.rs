@@ -587,13 +587,19 @@ pub fn link_shapes(
     // What the board shows now was not the link, whenever it was found: a ghost found twice in
     // earlier measurements (board where a link was in their reference frames) moves with the
     // link's cells, and the cells at the outline's rim are board now.
+    // One judgement for both links' cells (the frames' survey is the costly part).
     let mut root_cells = memory.shape(&memory.root, &ma);
     let mut pushed_cells = memory.shape(&memory.pushed, &mb);
-    let radius = params.reach_factor * reach;
-    for cells in [&mut root_cells, &mut pushed_cells] {
-        let board = board_like(first, now, p, radius, params, cells);
-        let mut is_board = board.into_iter();
-        cells.retain(|_| !is_board.next().unwrap_or(false));
+    let n_root = root_cells.len();
+    let all = [root_cells.as_slice(), pushed_cells.as_slice()].concat();
+    let board = board_like(first, now, p, params.reach_factor * reach, params, &all);
+    let (root_board, pushed_board) = board.split_at(n_root.min(board.len()));
+    for (cells, board) in [
+        (&mut root_cells, root_board),
+        (&mut pushed_cells, pushed_board),
+    ] {
+        let mut is_board = board.iter();
+        cells.retain(|_| !is_board.next().copied().unwrap_or(false));
     }
     let (root, na) = pick(root_cells, features.root);
     let (pushed, nb) = pick(pushed_cells, features.pushed);
